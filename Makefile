@@ -1,0 +1,35 @@
+# The two README commands: `make demo` (the main job) and `make test`. Both create .venv when missing.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+export HF_HUB_OFFLINE := 1
+export MUJOCO_GL ?= egl
+
+.PHONY: install demo test lint bench clean
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[dev]"
+	touch $(STAMP)
+
+# Collect two minutes of play (both cameras), then a picture of the desk and a video of expert rollouts.
+demo: $(STAMP)
+	$(BIN)/lerobot-lfp collect play --minutes 2 --episode-minutes 1 --seed 0 --root outputs/demo/play --resume
+	$(BIN)/lerobot-lfp render --out outputs/demo
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+lint: $(STAMP)
+	$(BIN)/ruff check lerobot_lfp lerobot_policy_lfp tests benchmarks
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench_env.py
+	$(BIN)/python benchmarks/playground_report.py
+
+clean:
+	rm -rf outputs

@@ -1,0 +1,25 @@
+"""lerobot_lfp: Learning Latent Plans from Play (Lynch et al., CoRL 2019) as a LeRobot plugin.
+
+Importing this package is cheap. `lerobot_lfp.register()` (called by the `lerobot_policy_lfp`
+discovery shim that LeRobot's CLIs import) registers the playground env with LeRobot and gymnasium.
+"""
+
+from __future__ import annotations
+
+import os
+
+__version__ = "0.1.0"
+
+# Headless rendering: MuJoCo picks its GL backend when it is first imported, so choose it here, before
+# any submodule imports mujoco, unless the user chose one or a display is there.
+if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY") and not os.environ.get("WAYLAND_DISPLAY"):
+    os.environ["MUJOCO_GL"] = "egl"
+    os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+
+
+def register() -> None:
+    """Register the playground env config with LeRobot and its gym ids with gymnasium."""
+    from lerobot_lfp.envs import configuration_playground  # noqa: F401  (registers on import)
+    from lerobot_lfp.envs.registration import register_gym_envs
+
+    register_gym_envs()

@@ -1,0 +1,226 @@
+"""`lerobot-lfp collect {play,demos,random}`: generate episodes in worker processes, write them durably.
+
+Each episode is a pure function of its spec (kind, index, seed), so a resumed collection makes the
+same episodes a straight run would; workers simulate (and render) in parallel, the main process
+writes in episode order with `EpisodeWriter`, which keeps every completed episode on disk.
+"""
+
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_lfp.envs.controller import ACTION_DIM, ACTION_NAMES, CONTROL_HZ
+from lerobot_lfp.envs.scene import STATE_DIM, STATE_NAMES
+
+FPS = CONTROL_HZ
+PLAY_TASK = "play"
+RANDOM_TASK = "random"
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    kind: str  # "play", "demo" or "random"
+    index: int
+    seed: int
+    frames: int = 0  # play / random length
+    task: str = ""  # demo task
+    attempts: int = 10  # demo: scenes tried (fresh seeds) before the expert counts as failed
+    cameras: tuple[str, ...] = ()
+    image_size: int = 128
+
+
+def dataset_features(cameras: tuple[str, ...], image_size: int) -> dict:
+    """LeRobot feature dict of the playground's datasets."""
+    features = {
+        "observation.state": {"dtype": "float32", "shape": (STATE_DIM,), "names": list(STATE_NAMES)},
+        "action": {"dtype": "float32", "shape": (ACTION_DIM,), "names": list(ACTION_NAMES)},
+    }
+    for cam in cameras:
+        features[f"observation.images.{cam}"] = {"dtype": "video", "shape": (image_size, image_size, 3),
+                                                 "names": ["height", "width", "channels"]}
+    return features
+
+
+class _Recorder:
+    """Collects (observation, action) pairs: the observation before each action, LeRobot's convention."""
+
+    def __init__(self, spec: EpisodeSpec) -> None:
+        from lerobot_lfp.envs.controller import EndEffectorController
+        from lerobot_lfp.envs.scene import Scene
+
+        self.scene = Scene()
+        self.controller = EndEffectorController(self.scene)
+        self.cameras = spec.cameras
+        self.renderer = None
+        if spec.cameras:
+            import mujoco
+
+            self.renderer = mujoco.Renderer(self.scene.model, spec.image_size, spec.image_size)
+        self.states: list[np.ndarray] = []
+        self.actions: list[np.ndarray] = []
+        self.images: dict[str, list[np.ndarray]] = {c: [] for c in spec.cameras}
+
+    def step(self, action: np.ndarray) -> None:
+        self.states.append(self.scene.observation_state())
+        for cam in self.cameras:
+            self.renderer.update_scene(self.scene.data, cam)
+            self.images[cam].append(self.renderer.render().copy())
+        self.actions.append(np.asarray(action, dtype=np.float32))
+        self.controller.step(action)
+
+    def episode(self) -> dict[str, np.ndarray]:
+        out = {"observation.state": np.stack(self.states), "action": np.stack(self.actions)}
+        for cam, frames in self.images.items():
+            out[f"observation.images.{cam}"] = np.stack(frames)
+        if self.renderer is not None:
+            self.renderer.close()
+        return out
+
+
+def make_episode(spec: EpisodeSpec) -> tuple[EpisodeSpec, dict[str, np.ndarray] | None, str]:
+    """Simulate one episode; returns (spec, frames or None if the expert failed, task string)."""
+    from lerobot_lfp.envs.initial_state import apply_scene, sample_scene
+
+    rec = _Recorder(spec)
+    rng = np.random.default_rng(spec.seed)
+    if spec.kind == "play":
+        from lerobot_lfp.envs.play_agent import PlayAgent
+
+        apply_scene(rec.scene, rec.controller, sample_scene(rng), rng)
+        rec.controller.reset()
+        actions = PlayAgent(rec.scene, rec.controller, rng).actions()
+        for _ in range(spec.frames):
+            rec.step(next(actions))
+        return spec, rec.episode(), PLAY_TASK
+    if spec.kind == "random":
+        apply_scene(rec.scene, rec.controller, sample_scene(rng), rng)
+        rec.controller.reset()
+        for action in random_actions(rec.scene, rng, spec.frames):
+            rec.step(action)
+        return spec, rec.episode(), RANDOM_TASK
+    if spec.kind == "demo":
+        return spec, _demo(rec, spec, rng), spec.task
+    raise ValueError(f"unknown episode kind {spec.kind!r}; expected 'play', 'demo' or 'random'")
+
+
+def _demo(rec: _Recorder, spec: EpisodeSpec, rng: np.random.Generator) -> dict[str, np.ndarray] | None:
+    from lerobot_lfp.envs.expert import WaypointFollower, expert_plan
+    from lerobot_lfp.envs.initial_state import apply_scene, sample_scene
+    from lerobot_lfp.envs.tasks import achieved, snapshot
+    from lerobot_lfp.envs.test_cases import EXPERT_MAX_STEPS, current_yaw
+
+    apply_scene(rec.scene, rec.controller, sample_scene(rng, spec.task), rng)
+    rec.controller.reset()
+    start = snapshot(rec.scene)
+    follower = WaypointFollower(expert_plan(spec.task, rec.scene, rng), rec.scene.tcp_pos, current_yaw(rec.scene), 0.0)
+    for _ in range(EXPERT_MAX_STEPS):
+        rec.step(follower.action(rec.scene))
+        if achieved(spec.task, start, snapshot(rec.scene)):
+            return rec.episode()
+    rec.episode()
+    return None
+
+
+def random_actions(scene, rng: np.random.Generator, frames: int):
+    """Random exploration: the commanded pose random-walks through the workspace, the gripper flips."""
+    from lerobot_lfp.envs.controller import POSITION_HIGH, POSITION_LOW
+    from lerobot_lfp.envs.scene import top_down_quat
+
+    low, high = np.array([0.15, -0.45, 0.0]), np.array([0.70, 0.45, 0.45])
+    pos = np.clip(scene.tcp_pos, low, high)
+    vel = np.zeros(3)
+    yaw, grip = 0.0, 0.0
+    for _ in range(frames):
+        vel = 0.9 * vel + rng.normal(0, 0.004, 3)
+        pos = np.clip(pos + vel, np.maximum(low, POSITION_LOW), np.minimum(high, POSITION_HIGH))
+        vel[(pos <= low) | (pos >= high)] *= -1
+        yaw = float(np.clip(yaw + rng.normal(0, 0.05), -1.5, 1.5))
+        if rng.random() < 0.02:
+            grip = 1.0 - grip
+        yield np.concatenate([pos, top_down_quat(yaw), [grip]]).astype(np.float32)
+
+
+# ----- collection ----------------------------------------------------------------------------------
+def play_specs(minutes: float, seed: int, episode_minutes: float, cameras: tuple[str, ...], image_size: int,
+               kind: str = "play") -> list[EpisodeSpec]:
+    if minutes <= 0:
+        raise ValueError(f"--minutes must be > 0, got {minutes}")
+    if episode_minutes <= 0:
+        raise ValueError(f"--episode-minutes must be > 0, got {episode_minutes}")
+    total = int(round(minutes * 60 * FPS))
+    per = int(round(episode_minutes * 60 * FPS))
+    n = math.ceil(total / per)
+    return [EpisodeSpec(kind, i, seed * 100_003 + i, frames=min(per, total - i * per), cameras=cameras,
+                        image_size=image_size) for i in range(n)]
+
+
+def demo_specs(tasks: list[str], per_task: int, seed: int, cameras: tuple[str, ...],
+               image_size: int) -> list[EpisodeSpec]:
+    """Demo specs, task-major; each demo has a few seeds to try in case the expert fails one."""
+    from lerobot_lfp.envs.test_cases import case_seed
+
+    if per_task <= 0:
+        raise ValueError(f"--per-task must be > 0, got {per_task}")
+    specs = []
+    for task in tasks:
+        for k in range(per_task):
+            base = case_seed(task, k, "train") + 1_000_000 * seed
+            specs.append(EpisodeSpec("demo", len(specs), base, task=task, cameras=cameras, image_size=image_size))
+    return specs
+
+
+def _make_demo_with_retries(spec: EpisodeSpec):
+    """A demo that succeeded; the expert fails about 1 scene in 20 on its worst task, so try fresh seeds."""
+    for attempt in range(spec.attempts):
+        trial = EpisodeSpec(spec.kind, spec.index, spec.seed + 7919 * attempt, task=spec.task,
+                            cameras=spec.cameras, image_size=spec.image_size)
+        _, frames, task = make_episode(trial)
+        if frames is not None:
+            return spec, frames, task
+    raise RuntimeError(f"the expert failed {spec.attempts} scenes in a row for {spec.task} demo {spec.index}")
+
+
+def _run_spec(spec: EpisodeSpec):
+    return _make_demo_with_retries(spec) if spec.kind == "demo" else make_episode(spec)
+
+
+def collect(specs: list[EpisodeSpec], root: str | Path, repo_id: str, *, resume: bool = False, workers: int = 2,
+            card: dict | None = None, progress: bool = True) -> dict:
+    """Generate `specs` (skipping those already on disk when resuming) and write them to `root`."""
+    from tqdm import tqdm
+
+    from lerobot_lfp.data.cards import write_dataset_card
+    from lerobot_lfp.data.episode_writer import EpisodeWriter
+
+    cameras = specs[0].cameras if specs else ()
+    image_size = specs[0].image_size if specs else 128
+    features = dataset_features(cameras, image_size)
+    with EpisodeWriter(root, repo_id, FPS, features, use_videos=bool(cameras), resume=resume) as writer:
+        done = writer.num_episodes
+        todo = [s for s in specs if s.index >= done] if resume else specs
+        if resume and done > len(specs):
+            raise ValueError(f"{root} already holds {done} episodes, more than the {len(specs)} this collection makes")
+        total_frames = sum(s.frames for s in todo) if todo and todo[0].kind != "demo" else len(todo)
+        bar = tqdm(total=total_frames, unit="frame" if todo and todo[0].kind != "demo" else "demo",
+                   disable=not progress, smoothing=0.1, dynamic_ncols=True)
+        ctx = mp.get_context("spawn" if cameras else "fork")
+        pool = ctx.Pool(workers) if workers > 1 else None
+        try:
+            results = pool.imap(_run_spec, todo) if pool else map(_run_spec, todo)
+            for spec, frames, task in results:
+                writer.write_episode(frames, task)
+                bar.update(spec.frames if spec.kind != "demo" else 1)
+        finally:
+            bar.close()
+            if pool is not None:
+                pool.terminate()
+                pool.join()
+        summary = {"episodes": writer.num_episodes, "frames": writer.num_frames}
+    if card is not None:
+        write_dataset_card(root, repo_id, {**card, **summary, "cameras": list(cameras), "image_size": image_size})
+    return summary

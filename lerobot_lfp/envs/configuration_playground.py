@@ -1,0 +1,70 @@
+"""`--env.type=playground` for lerobot-eval and lerobot-train's in-training evaluation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.configs.types import FeatureType, PolicyFeature
+from lerobot.envs.configs import EnvConfig
+from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
+
+from lerobot_lfp.envs.controller import ACTION_DIM
+from lerobot_lfp.envs.playground_env import CAMERAS, check_env_task
+from lerobot_lfp.envs.registration import gym_id
+from lerobot_lfp.envs.scene import STATE_DIM
+
+
+@EnvConfig.register_subclass("playground")
+@dataclass
+class PlaygroundEnvConfig(EnvConfig):
+    """The play desk. `task`: one of the 18 tasks, `all` (seed s -> task s % 18) or `play`.
+
+    `cameras=[]` gives a state-only env. The goal travels as extra `pixels` entries
+    (`goal_<camera>`) and as `robot_state.goal_state` (see `playground_env`).
+    """
+
+    task: str | None = "all"
+    fps: int = 30
+    episode_length: int = 300
+    cameras: list[str] = field(default_factory=lambda: list(CAMERAS))
+    image_size: int = 128
+    perturbation: float = 0.0
+    split: str = "test"
+    render_mode: str = "rgb_array"
+    features: dict[str, PolicyFeature] = field(default_factory=dict)
+    features_map: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        check_env_task(self.task or "")
+        unknown = [c for c in self.cameras if c not in CAMERAS]
+        if unknown:
+            raise ValueError(f"unknown camera(s) {unknown}; expected a subset of {list(CAMERAS)}")
+        self.features = {
+            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(ACTION_DIM,)),
+            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(STATE_DIM,)),
+        }
+        self.features_map = {ACTION: ACTION, "agent_pos": OBS_STATE}
+        for cam in self.cameras:
+            self.features[f"pixels/{cam}"] = PolicyFeature(
+                type=FeatureType.VISUAL, shape=(self.image_size, self.image_size, 3)
+            )
+            self.features_map[f"pixels/{cam}"] = f"{OBS_IMAGES}.{cam}"
+
+    @property
+    def package_name(self) -> str:
+        return "lerobot_lfp.envs.registration"
+
+    @property
+    def gym_id(self) -> str:
+        return gym_id(self.task or "all")
+
+    @property
+    def gym_kwargs(self) -> dict:
+        return {
+            "cameras": tuple(self.cameras),
+            "image_size": self.image_size,
+            "max_episode_steps": self.episode_length,
+            "perturbation": self.perturbation,
+            "split": self.split,
+            "render_mode": self.render_mode,
+        }

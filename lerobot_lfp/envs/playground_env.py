@@ -1,0 +1,153 @@
+"""The play desk as a gymnasium env, in the observation layout LeRobot's eval loop understands.
+
+Observation (a dict):
+- ``agent_pos``: the `observation.state` vector (see `scene.STATE_NAMES`);
+- ``pixels``: ``{camera: HxWx3 uint8}`` for each enabled camera, plus ``goal_<camera>``: the goal image;
+- ``robot_state``: ``{"goal_state": goal observation.state}``.
+LeRobot 0.4.4's `preprocess_observation` keeps exactly these keys (it drops any other), so the goal
+reaches a policy as ``observation.images.goal_<camera>`` and ``observation.robot_state["goal_state"]``.
+
+``task`` is one of the 18 tasks (each reset is one seeded test case: seed -> case index), ``"all"``
+(seed s runs task ``TASKS[s % 18]``, case ``s // 18``), or ``"play"`` (random scene, no goal, no
+success; the goal entries then hold the start observation).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from lerobot_lfp.envs.controller import ACTION_HIGH, ACTION_LOW, EndEffectorController
+from lerobot_lfp.envs.initial_state import MAX_PERTURBATION, apply_scene, sample_scene
+from lerobot_lfp.envs.scene import STATE_DIM, Scene
+from lerobot_lfp.envs.tasks import TASKS, achieved, check_task_name, snapshot
+from lerobot_lfp.envs.test_cases import TestCase, make_test_case
+
+CAMERAS = ("static", "gripper")
+SPECIAL_TASKS = ("all", "play")
+
+
+def check_env_task(task: str) -> str:
+    if task in SPECIAL_TASKS:
+        return task
+    try:
+        return check_task_name(task)
+    except ValueError:
+        raise ValueError(f"unknown task {task!r}; expected 'all', 'play' or one of: {', '.join(TASKS)}") from None
+
+
+class PlaygroundEnv(gym.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
+
+    def __init__(self, task: str = "all", cameras: tuple[str, ...] | list[str] = CAMERAS, image_size: int = 128,
+                 max_episode_steps: int = 300, perturbation: float = 0.0, split: str = "test",
+                 render_mode: str = "rgb_array", ik_iterations: int = 2) -> None:
+        self.task = check_env_task(task)
+        self.cameras = tuple(cameras)
+        unknown = [c for c in self.cameras if c not in CAMERAS]
+        if unknown:
+            raise ValueError(f"unknown camera(s) {unknown}; expected a subset of {list(CAMERAS)}")
+        if image_size < 16:
+            raise ValueError(f"image_size must be >= 16 pixels, got {image_size}")
+        if not 0.0 <= perturbation <= MAX_PERTURBATION:
+            raise ValueError(f"perturbation {perturbation} m is outside [0, {MAX_PERTURBATION}] m")
+        if render_mode != "rgb_array":
+            raise ValueError(f"render_mode {render_mode!r} is not supported; expected 'rgb_array'")
+        self.image_size = image_size
+        self.perturbation = perturbation
+        self.split = split
+        self.render_mode = render_mode
+        self._max_episode_steps = max_episode_steps
+        self.scene = Scene()
+        self.controller = EndEffectorController(self.scene, iterations=ik_iterations)
+        self._renderer = None
+        self.action_space = spaces.Box(ACTION_LOW, ACTION_HIGH, dtype=np.float32)
+        state_space = spaces.Box(-np.inf, np.inf, (STATE_DIM,), dtype=np.float32)
+        obs = {"agent_pos": state_space, "robot_state": spaces.Dict({"goal_state": state_space})}
+        if self.cameras:
+            img = spaces.Box(0, 255, (image_size, image_size, 3), dtype=np.uint8)
+            obs["pixels"] = spaces.Dict({**{c: img for c in self.cameras}, **{f"goal_{c}": img for c in self.cameras}})
+        self.observation_space = spaces.Dict(obs)
+        self.current_task = self.task if self.task not in SPECIAL_TASKS else ("play" if self.task == "play" else TASKS[0])
+        self.test_case: TestCase | None = None
+        self._goal_state = np.zeros(STATE_DIM, dtype=np.float32)
+        self._goal_images: dict[str, np.ndarray] = {}
+        self._start = None
+        self._steps = 0
+
+    # ----- gymnasium API ---------------------------------------------------------------------------
+    @property
+    def task_description(self) -> str:
+        """LeRobot passes this string to policies as the episode's `task`."""
+        return self.current_task
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        super().reset(seed=seed)
+        options = options or {}
+        if seed is None:
+            seed = int(self.np_random.integers(0, 2**31 - 1))
+        task = check_env_task(options.get("task", self.task))
+        if task == "all":
+            task, index = TASKS[seed % len(TASKS)], seed // len(TASKS)
+        else:
+            index = seed
+        self.current_task = task
+        perturbation = float(options.get("perturbation", self.perturbation))
+        rng = np.random.default_rng([seed, 7])
+        if task == "play":
+            self.test_case = None
+            apply_scene(self.scene, self.controller, sample_scene(rng), rng, perturbation)
+            self.controller.reset()
+            self._goal_state = self.scene.observation_state()
+            self._goal_images = self._render_cameras()
+        else:
+            self.test_case = make_test_case(self.scene, self.controller, task, index, self.split)
+            self._goal_state = self.test_case.goal_state
+            self._goal_images = self._render_cameras()
+            if perturbation > 0:
+                apply_scene(self.scene, self.controller, self.test_case.scene_params, rng, perturbation)
+            else:
+                self.scene.set_state(self.test_case.initial)
+            self.controller.reset()
+        self._start = snapshot(self.scene)
+        self._steps = 0
+        return self._observation(), {"is_success": False, "task": self.current_task}
+
+    def step(self, action: np.ndarray):
+        self.controller.step(action)
+        self._steps += 1
+        success = self.current_task != "play" and achieved(self.current_task, self._start, snapshot(self.scene))
+        truncated = self._steps >= self._max_episode_steps
+        info = {"is_success": bool(success), "task": self.current_task}
+        return self._observation(), float(success), bool(success), bool(truncated), info
+
+    def render(self) -> np.ndarray:
+        return self._render("static")
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # ----- helpers ---------------------------------------------------------------------------------
+    def _observation(self) -> dict:
+        obs = {"agent_pos": self.scene.observation_state(), "robot_state": {"goal_state": self._goal_state.copy()}}
+        if self.cameras:
+            pixels = self._render_cameras()
+            pixels.update({f"goal_{c}": img for c, img in self._goal_images.items()})
+            obs["pixels"] = pixels
+        return obs
+
+    def _render_cameras(self) -> dict[str, np.ndarray]:
+        return {c: self._render(c) for c in self.cameras}
+
+    def _render(self, camera: str) -> np.ndarray:
+        if self._renderer is None:
+            import mujoco
+
+            self._renderer = mujoco.Renderer(self.scene.model, self.image_size, self.image_size)
+        self._renderer.update_scene(self.scene.data, camera)
+        return self._renderer.render().copy()

@@ -1,0 +1,24 @@
+"""gymnasium ids: `lerobot_lfp/playground-<task>` for the 18 tasks, `all` and `play`."""
+
+from __future__ import annotations
+
+GYM_NAMESPACE = "lerobot_lfp"
+ENTRY_POINT = "lerobot_lfp.envs.playground_env:PlaygroundEnv"
+
+
+def gym_id(task: str) -> str:
+    return f"{GYM_NAMESPACE}/playground-{task}"
+
+
+def register_gym_envs() -> None:
+    import gymnasium as gym
+
+    from lerobot_lfp.envs.playground_env import SPECIAL_TASKS
+    from lerobot_lfp.envs.tasks import TASKS
+
+    for task in (*TASKS, *SPECIAL_TASKS):
+        if gym_id(task) not in gym.registry:
+            gym.register(id=gym_id(task), entry_point=ENTRY_POINT, kwargs={"task": task})
+
+
+register_gym_envs()

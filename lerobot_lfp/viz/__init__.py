@@ -1,0 +1,1 @@
+"""Pictures, videos and (later) rerun recordings of the playground."""

@@ -1,0 +1,110 @@
+"""`lerobot-lfp collect`: real datasets on disk, loaded offline by LeRobot; kills lose at most one episode."""
+
+import json
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+
+def _lfp(bin_dir: Path, *args: str) -> list[str]:
+    return [str(bin_dir / "lerobot-lfp"), *args]
+
+
+def _load(root: Path, repo_id: str):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    return LeRobotDataset(repo_id, root=root, video_backend="pyav")
+
+
+def _run(cmd, env, timeout=600):
+    return subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=timeout)
+
+
+def test_play_state_only_dataset(tmp_path, bin_dir, subprocess_env):
+    root = tmp_path / "play"
+    proc = _run(_lfp(bin_dir, "collect", "play", "--minutes", "0.5", "--episode-minutes", "0.25", "--seed", "3",
+                     "--root", str(root), "--repo-id", "test/play", "--no-images", "--no-progress"), subprocess_env)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    ds = _load(root, "test/play")
+    assert ds.fps == 30 and ds.meta.total_episodes == 2 and len(ds) == 900
+    item = ds[0]
+    assert item["action"].shape == (8,) and item["observation.state"].shape == (30,)
+    assert item["task"] == "play"
+    card = (root / "README.md").read_text()
+    assert "test/play" in card and "observation.state" in card and "900" in card
+
+
+def test_demos_with_cameras_and_random(tmp_path, bin_dir, subprocess_env):
+    demos = tmp_path / "demos"
+    proc = _run(_lfp(bin_dir, "collect", "demos", "--tasks", "push_red_button,open_drawer", "--per-task", "1",
+                     "--root", str(demos), "--repo-id", "test/demos", "--image-size", "32", "--no-progress"),
+                subprocess_env)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    ds = _load(demos, "test/demos")
+    assert ds.meta.total_episodes == 2
+    tasks = {ds[int(i)]["task"] for i in (0, len(ds) - 1)}
+    assert tasks == {"push_red_button", "open_drawer"}
+    frame = ds[0]
+    assert frame["observation.images.static"].shape == (3, 32, 32)
+    assert frame["observation.images.gripper"].shape == (3, 32, 32)
+
+    rand = tmp_path / "random"
+    proc = _run(_lfp(bin_dir, "collect", "random", "--minutes", "0.1", "--root", str(rand), "--repo-id", "test/rand",
+                     "--no-images", "--no-progress"), subprocess_env)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert _load(rand, "test/rand")[0]["task"] == "random"
+
+
+def test_bad_input_errors(tmp_path, bin_dir, subprocess_env):
+    root = tmp_path / "play"
+    args = ["collect", "play", "--minutes", "0.05", "--root", str(root), "--no-images", "--no-progress"]
+    assert _run(_lfp(bin_dir, *args), subprocess_env).returncode == 0
+    again = _run(_lfp(bin_dir, *args), subprocess_env)
+    assert again.returncode == 2 and str(root) in again.stderr and "--resume" in again.stderr
+    bad_task = _run(_lfp(bin_dir, "collect", "demos", "--tasks", "juggle", "--per-task", "1", "--root",
+                         str(tmp_path / "d")), subprocess_env)
+    assert bad_task.returncode == 2 and "unknown task 'juggle'" in bad_task.stderr
+    bad_minutes = _run(_lfp(bin_dir, "collect", "play", "--minutes", "-1", "--root", str(tmp_path / "m")),
+                       subprocess_env)
+    assert bad_minutes.returncode == 2 and "--minutes must be > 0" in bad_minutes.stderr
+
+
+def _episodes_on_disk(root: Path) -> int:
+    info = root / "meta" / "info.json"
+    try:
+        return json.loads(info.read_text())["total_episodes"]
+    except (FileNotFoundError, json.JSONDecodeError, KeyError):
+        return 0
+
+
+@pytest.mark.slow
+def test_killed_collection_keeps_completed_episodes_and_resumes(tmp_path, bin_dir, subprocess_env):
+    args = ["collect", "play", "--minutes", "1.5", "--episode-minutes", "0.25", "--seed", "9", "--no-images",
+            "--workers", "1", "--no-progress", "--repo-id", "test/kill"]
+    root = tmp_path / "killed"
+    child = subprocess.Popen(_lfp(bin_dir, *args, "--root", str(root)), env=subprocess_env,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 300
+    while _episodes_on_disk(root) < 2 and time.time() < deadline and child.poll() is None:
+        time.sleep(0.05)
+    child.send_signal(signal.SIGKILL)
+    child.wait()
+    kept = _episodes_on_disk(root)
+    assert 2 <= kept < 6, f"kill came too late to test anything ({kept} episodes)"
+    ds = _load(root, "test/kill")
+    assert ds.meta.total_episodes == kept and len(ds) == kept * 450
+    _ = ds[len(ds) - 1]  # the last kept frame is readable
+
+    resumed = _run(_lfp(bin_dir, *args, "--root", str(root), "--resume"), subprocess_env)
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    straight_root = tmp_path / "straight"
+    straight = _run(_lfp(bin_dir, *args, "--root", str(straight_root)), subprocess_env)
+    assert straight.returncode == 0, straight.stderr[-2000:]
+    a, b = _load(root, "test/kill"), _load(straight_root, "test/kill")
+    assert a.meta.total_episodes == b.meta.total_episodes == 6
+    for key in ("observation.state", "action"):
+        np.testing.assert_array_equal(np.asarray(a.hf_dataset[key]), np.asarray(b.hf_dataset[key]))
