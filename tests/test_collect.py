@@ -26,8 +26,26 @@ def _run(cmd, env, timeout=600):
 
 def test_play_state_only_dataset(tmp_path, bin_dir, subprocess_env):
     root = tmp_path / "play"
-    proc = _run(_lfp(bin_dir, "collect", "play", "--minutes", "0.5", "--episode-minutes", "0.25", "--seed", "3",
-                     "--root", str(root), "--repo-id", "test/play", "--no-images", "--no-progress"), subprocess_env)
+    proc = _run(
+        _lfp(
+            bin_dir,
+            "collect",
+            "play",
+            "--minutes",
+            "0.5",
+            "--episode-minutes",
+            "0.25",
+            "--seed",
+            "3",
+            "--root",
+            str(root),
+            "--repo-id",
+            "test/play",
+            "--no-images",
+            "--no-progress",
+        ),
+        subprocess_env,
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     ds = _load(root, "test/play")
     assert ds.fps == 30 and ds.meta.total_episodes == 2 and len(ds) == 900
@@ -40,9 +58,25 @@ def test_play_state_only_dataset(tmp_path, bin_dir, subprocess_env):
 
 def test_demos_with_cameras_and_random(tmp_path, bin_dir, subprocess_env):
     demos = tmp_path / "demos"
-    proc = _run(_lfp(bin_dir, "collect", "demos", "--tasks", "push_red_button,open_drawer", "--per-task", "1",
-                     "--root", str(demos), "--repo-id", "test/demos", "--image-size", "32", "--no-progress"),
-                subprocess_env)
+    proc = _run(
+        _lfp(
+            bin_dir,
+            "collect",
+            "demos",
+            "--tasks",
+            "push_red_button,open_drawer",
+            "--per-task",
+            "1",
+            "--root",
+            str(demos),
+            "--repo-id",
+            "test/demos",
+            "--image-size",
+            "32",
+            "--no-progress",
+        ),
+        subprocess_env,
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     ds = _load(demos, "test/demos")
     assert ds.meta.total_episodes == 2
@@ -53,8 +87,22 @@ def test_demos_with_cameras_and_random(tmp_path, bin_dir, subprocess_env):
     assert frame["observation.images.gripper"].shape == (3, 32, 32)
 
     rand = tmp_path / "random"
-    proc = _run(_lfp(bin_dir, "collect", "random", "--minutes", "0.1", "--root", str(rand), "--repo-id", "test/rand",
-                     "--no-images", "--no-progress"), subprocess_env)
+    proc = _run(
+        _lfp(
+            bin_dir,
+            "collect",
+            "random",
+            "--minutes",
+            "0.1",
+            "--root",
+            str(rand),
+            "--repo-id",
+            "test/rand",
+            "--no-images",
+            "--no-progress",
+        ),
+        subprocess_env,
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert _load(rand, "test/rand")[0]["task"] == "random"
 
@@ -65,11 +113,14 @@ def test_bad_input_errors(tmp_path, bin_dir, subprocess_env):
     assert _run(_lfp(bin_dir, *args), subprocess_env).returncode == 0
     again = _run(_lfp(bin_dir, *args), subprocess_env)
     assert again.returncode == 2 and str(root) in again.stderr and "--resume" in again.stderr
-    bad_task = _run(_lfp(bin_dir, "collect", "demos", "--tasks", "juggle", "--per-task", "1", "--root",
-                         str(tmp_path / "d")), subprocess_env)
+    bad_task = _run(
+        _lfp(bin_dir, "collect", "demos", "--tasks", "juggle", "--per-task", "1", "--root", str(tmp_path / "d")),
+        subprocess_env,
+    )
     assert bad_task.returncode == 2 and "unknown task 'juggle'" in bad_task.stderr
-    bad_minutes = _run(_lfp(bin_dir, "collect", "play", "--minutes", "-1", "--root", str(tmp_path / "m")),
-                       subprocess_env)
+    bad_minutes = _run(
+        _lfp(bin_dir, "collect", "play", "--minutes", "-1", "--root", str(tmp_path / "m")), subprocess_env
+    )
     assert bad_minutes.returncode == 2 and "--minutes must be > 0" in bad_minutes.stderr
 
 
@@ -83,11 +134,29 @@ def _episodes_on_disk(root: Path) -> int:
 
 @pytest.mark.slow
 def test_killed_collection_keeps_completed_episodes_and_resumes(tmp_path, bin_dir, subprocess_env):
-    args = ["collect", "play", "--minutes", "1.5", "--episode-minutes", "0.25", "--seed", "9", "--no-images",
-            "--workers", "1", "--no-progress", "--repo-id", "test/kill"]
+    args = [
+        "collect",
+        "play",
+        "--minutes",
+        "1.5",
+        "--episode-minutes",
+        "0.25",
+        "--seed",
+        "9",
+        "--no-images",
+        "--workers",
+        "1",
+        "--no-progress",
+        "--repo-id",
+        "test/kill",
+    ]
     root = tmp_path / "killed"
-    child = subprocess.Popen(_lfp(bin_dir, *args, "--root", str(root)), env=subprocess_env,
-                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    child = subprocess.Popen(
+        _lfp(bin_dir, *args, "--root", str(root)),
+        env=subprocess_env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     deadline = time.time() + 300
     while _episodes_on_disk(root) < 2 and time.time() < deadline and child.poll() is None:
         time.sleep(0.05)

@@ -249,9 +249,7 @@ def test_sigkill_keeps_completed_episodes_and_resume_continues(tmp_path: Path) -
     root = tmp_path / "ds"
     script = tmp_path / "child.py"
     repo = str(Path(lerobot_lfp.__path__[0]).parent)
-    script.write_text(
-        textwrap.dedent(CHILD.format(repo=repo, tests=str(Path(__file__).parent), root=str(root)))
-    )
+    script.write_text(textwrap.dedent(CHILD.format(repo=repo, tests=str(Path(__file__).parent), root=str(root))))
     env = {**os.environ, "HF_HUB_OFFLINE": "1"}
     proc = subprocess.Popen(
         [sys.executable, str(script)], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env

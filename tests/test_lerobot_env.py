@@ -42,8 +42,17 @@ def tiny_act_policy(tmp_path_factory):
     from lerobot.policies.factory import make_policy, make_pre_post_processors
 
     env_cfg = EnvConfig.get_choice_class("playground")(task="open_drawer", image_size=32)
-    cfg = ACTConfig(pretrained_backbone_weights=None, device="cpu", push_to_hub=False, chunk_size=5,
-                    n_action_steps=5, dim_model=32, dim_feedforward=64, n_encoder_layers=1, n_decoder_layers=1)
+    cfg = ACTConfig(
+        pretrained_backbone_weights=None,
+        device="cpu",
+        push_to_hub=False,
+        chunk_size=5,
+        n_action_steps=5,
+        dim_model=32,
+        dim_feedforward=64,
+        n_encoder_layers=1,
+        n_decoder_layers=1,
+    )
     policy = make_policy(cfg, env_cfg=env_cfg)
     pre, post = make_pre_post_processors(cfg, dataset_stats=None)
     out = tmp_path_factory.mktemp("act_policy")
@@ -54,9 +63,18 @@ def tiny_act_policy(tmp_path_factory):
 
 def test_lerobot_eval_runs_on_the_playground(tiny_act_policy, tmp_path, bin_dir, subprocess_env):
     out = tmp_path / "eval"
-    cmd = [str(bin_dir / "lerobot-eval"), f"--policy.path={tiny_act_policy}", "--env.type=playground",
-           "--env.task=all", "--env.image_size=32", "--env.episode_length=15", "--eval.n_episodes=2",
-           "--eval.batch_size=2", "--policy.device=cpu", f"--output_dir={out}"]
+    cmd = [
+        str(bin_dir / "lerobot-eval"),
+        f"--policy.path={tiny_act_policy}",
+        "--env.type=playground",
+        "--env.task=all",
+        "--env.image_size=32",
+        "--env.episode_length=15",
+        "--eval.n_episodes=2",
+        "--eval.batch_size=2",
+        "--policy.device=cpu",
+        f"--output_dir={out}",
+    ]
     proc = subprocess.run(cmd, capture_output=True, text=True, env=subprocess_env, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     info = json.loads((out / "eval_info.json").read_text())

@@ -77,7 +77,7 @@ def test_yaw_change_sign(sim):
 
     out = np.empty(4)
     mujoco.mju_mulQuat(out, q, b)
-    scene.data.qpos[scene.block_qpos + 3:scene.block_qpos + 7] = out
+    scene.data.qpos[scene.block_qpos + 3 : scene.block_qpos + 7] = out
     mujoco.mj_forward(scene.model, scene.data)
     assert yaw_change(a.block, snapshot(scene).block) == pytest.approx(90.0, abs=1e-6)
 

@@ -10,14 +10,14 @@ TEMPLATE = Path(__file__).resolve().parents[2] / "datasets_cards" / "playground.
 
 HOW = {
     "play": "A scripted operator at play: it keeps choosing among the behaviours the desk affords (the 18 tasks, "
-            "several buttons in a row, moving the block between desk and shelf, opening and closing what is "
-            "closed or open, wandering, pausing), in varied styles (speeds, approach heights and directions, "
-            "pauses, sloppy grasps that fumble, retries). One episode is one unsegmented session; the scene "
-            "is never reset within it; `task` is \"play\" for every frame.",
+    "several buttons in a row, moving the block between desk and shelf, opening and closing what is "
+    "closed or open, wandering, pausing), in varied styles (speeds, approach heights and directions, "
+    "pauses, sloppy grasps that fumble, retries). One episode is one unsegmented session; the scene "
+    'is never reset within it; `task` is "play" for every frame.',
     "demos": "The scripted expert: one episode per successful demonstration of one task, from a random scene "
-             "that meets the task's preconditions, ended when the task's oracle fires; `task` is the task name.",
+    "that meets the task's preconditions, ended when the task's oracle fires; `task` is the task name.",
     "random": "Random exploration: the commanded pose random-walks through the workspace and the gripper "
-              "toggles at random; `task` is \"random\".",
+    'toggles at random; `task` is "random".',
 }
 
 

@@ -41,8 +41,11 @@ def dataset_features(cameras: tuple[str, ...], image_size: int) -> dict:
         "action": {"dtype": "float32", "shape": (ACTION_DIM,), "names": list(ACTION_NAMES)},
     }
     for cam in cameras:
-        features[f"observation.images.{cam}"] = {"dtype": "video", "shape": (image_size, image_size, 3),
-                                                 "names": ["height", "width", "channels"]}
+        features[f"observation.images.{cam}"] = {
+            "dtype": "video",
+            "shape": (image_size, image_size, 3),
+            "names": ["height", "width", "channels"],
+        }
     return features
 
 
@@ -146,8 +149,9 @@ def random_actions(scene, rng: np.random.Generator, frames: int):
 
 
 # ----- collection ----------------------------------------------------------------------------------
-def play_specs(minutes: float, seed: int, episode_minutes: float, cameras: tuple[str, ...], image_size: int,
-               kind: str = "play") -> list[EpisodeSpec]:
+def play_specs(
+    minutes: float, seed: int, episode_minutes: float, cameras: tuple[str, ...], image_size: int, kind: str = "play"
+) -> list[EpisodeSpec]:
     if minutes <= 0:
         raise ValueError(f"--minutes must be > 0, got {minutes}")
     if episode_minutes <= 0:
@@ -155,12 +159,17 @@ def play_specs(minutes: float, seed: int, episode_minutes: float, cameras: tuple
     total = int(round(minutes * 60 * FPS))
     per = int(round(episode_minutes * 60 * FPS))
     n = math.ceil(total / per)
-    return [EpisodeSpec(kind, i, seed * 100_003 + i, frames=min(per, total - i * per), cameras=cameras,
-                        image_size=image_size) for i in range(n)]
+    return [
+        EpisodeSpec(
+            kind, i, seed * 100_003 + i, frames=min(per, total - i * per), cameras=cameras, image_size=image_size
+        )
+        for i in range(n)
+    ]
 
 
-def demo_specs(tasks: list[str], per_task: int, seed: int, cameras: tuple[str, ...],
-               image_size: int) -> list[EpisodeSpec]:
+def demo_specs(
+    tasks: list[str], per_task: int, seed: int, cameras: tuple[str, ...], image_size: int
+) -> list[EpisodeSpec]:
     """Demo specs, task-major; each demo has a few seeds to try in case the expert fails one."""
     from lerobot_lfp.envs.test_cases import case_seed
 
@@ -177,8 +186,14 @@ def demo_specs(tasks: list[str], per_task: int, seed: int, cameras: tuple[str, .
 def _make_demo_with_retries(spec: EpisodeSpec):
     """A demo that succeeded; the expert fails about 1 scene in 20 on its worst task, so try fresh seeds."""
     for attempt in range(spec.attempts):
-        trial = EpisodeSpec(spec.kind, spec.index, spec.seed + 7919 * attempt, task=spec.task,
-                            cameras=spec.cameras, image_size=spec.image_size)
+        trial = EpisodeSpec(
+            spec.kind,
+            spec.index,
+            spec.seed + 7919 * attempt,
+            task=spec.task,
+            cameras=spec.cameras,
+            image_size=spec.image_size,
+        )
         _, frames, task = make_episode(trial)
         if frames is not None:
             return spec, frames, task
@@ -189,8 +204,16 @@ def _run_spec(spec: EpisodeSpec):
     return _make_demo_with_retries(spec) if spec.kind == "demo" else make_episode(spec)
 
 
-def collect(specs: list[EpisodeSpec], root: str | Path, repo_id: str, *, resume: bool = False, workers: int = 2,
-            card: dict | None = None, progress: bool = True) -> dict:
+def collect(
+    specs: list[EpisodeSpec],
+    root: str | Path,
+    repo_id: str,
+    *,
+    resume: bool = False,
+    workers: int = 2,
+    card: dict | None = None,
+    progress: bool = True,
+) -> dict:
     """Generate `specs` (skipping those already on disk when resuming) and write them to `root`."""
     from tqdm import tqdm
 
@@ -206,8 +229,13 @@ def collect(specs: list[EpisodeSpec], root: str | Path, repo_id: str, *, resume:
         if resume and done > len(specs):
             raise ValueError(f"{root} already holds {done} episodes, more than the {len(specs)} this collection makes")
         total_frames = sum(s.frames for s in todo) if todo and todo[0].kind != "demo" else len(todo)
-        bar = tqdm(total=total_frames, unit="frame" if todo and todo[0].kind != "demo" else "demo",
-                   disable=not progress, smoothing=0.1, dynamic_ncols=True)
+        bar = tqdm(
+            total=total_frames,
+            unit="frame" if todo and todo[0].kind != "demo" else "demo",
+            disable=not progress,
+            smoothing=0.1,
+            dynamic_ncols=True,
+        )
         ctx = mp.get_context("spawn" if cameras else "fork")
         pool = ctx.Pool(workers) if workers > 1 else None
         try:

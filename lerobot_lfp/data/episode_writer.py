@@ -110,26 +110,25 @@ class EpisodeWriter:
         self._closed = False
         self._created = False  # this writer published the initial (0-episode) info.json
         self._dirty = False  # a publish may have been interrupted: repair before trusting root
+        self._made_root = False  # the root directory itself was created by this writer
         self._lock_fd: int | None = None
 
         if self.root.exists() and not self.root.is_dir():
             raise FileExistsError(f"Dataset root {self.root} exists and is not a directory.")
-        if _is_vacant(self.root):
-            try:
-                self._create_new()
-            except BaseException:
-                self._release_lock()
-                shutil.rmtree(self._staging, ignore_errors=True)
-                with contextlib.suppress(OSError):
-                    self.root.rmdir()  # only if we left it empty
-                raise
-        elif not resume:
+        vacant = _is_vacant(self.root)
+        if not vacant and not resume:
             raise FileExistsError(
                 f"Dataset root {self.root} already exists. Pass --resume (resume=True) to append "
                 "episodes to it, or choose another root."
             )
-        else:
-            self._open_existing()
+        try:
+            if vacant:
+                self._create_new()
+            else:
+                self._open_existing()
+        except BaseException:
+            self._abandon()
+            raise
 
     # ------------------------------------------------------------------ public API
 
@@ -168,16 +167,17 @@ class EpisodeWriter:
                 ds.finalize()  # writes the parquet footers of this episode's (staged) files
             row = self._verify_staged(ds, length)
             self._publish()
+            # Same state as a freshly resumed LeRobotDataset: the next episode goes into new files.
+            self._rows.append({k: v for k, v in row.items() if not k.startswith("stats/")})
+            ds.meta.episodes = self._rows  # 0.4.4 reads meta.episodes[-1] for the next file indices
+            ds.latest_episode = None
+            ds.meta.latest_episode = None
+            self._num_episodes += 1
+            self._num_frames += length
         except BaseException:
+            # Also after a successful publish (e.g. Ctrl-C just then): the next call reopens from disk.
             self._discard_partial()
             raise
-        # Same state as a freshly resumed LeRobotDataset: the next episode goes into new files.
-        self._rows.append({k: v for k, v in row.items() if not k.startswith("stats/")})
-        ds.meta.episodes = self._rows  # 0.4.4 reads meta.episodes[-1] to pick the next file indices
-        ds.latest_episode = None
-        ds.meta.latest_episode = None
-        self._num_episodes += 1
-        self._num_frames += length
 
     def close(self) -> None:
         """Release the dataset; idempotent.  Every written episode is already durable."""
@@ -196,14 +196,27 @@ class EpisodeWriter:
                         self._repair(info)
                 except Exception:  # the next resume repairs again; do not mask the original error
                     logger.exception("Could not repair %s on close; resume will retry.", self.root)
-            if self._created and self._num_episodes == 0:
+            if self._created:
                 self._remove_empty_dataset()
         finally:
-            shutil.rmtree(self._staging, ignore_errors=True)
-            self._release_lock()
+            self._drop_staging()
+
+    def _abandon(self) -> None:
+        """Undo what a failed __init__ did (never touches a root another writer has locked)."""
+        if self._lock_fd is None:
+            return
+        with contextlib.suppress(Exception):
+            self._discard_partial()
+            if self._created:
+                self._remove_empty_dataset()
+        self._drop_staging()
+
+    def _drop_staging(self) -> None:
+        shutil.rmtree(self._staging, ignore_errors=True)
+        self._release_lock()
+        if self._made_root:
             with contextlib.suppress(OSError):
-                if self._created and self._num_episodes == 0:
-                    self.root.rmdir()  # only if nothing else is left in it
+                self.root.rmdir()  # only succeeds if nothing is left in it
 
     def __enter__(self) -> Self:
         return self
@@ -225,7 +238,9 @@ class EpisodeWriter:
         """Create the dataset in staging and publish its 0-episode info.json atomically."""
         from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-        self.root.mkdir(parents=True, exist_ok=True)
+        if not self.root.exists():
+            self.root.mkdir(parents=True)
+            self._made_root = True
         self._acquire_lock()
         self._clean_staging()
         init_root = self._staging / _INIT_DIRNAME
@@ -252,9 +267,7 @@ class EpisodeWriter:
                     f"{self.root} holds dataset files but meta/info.json is missing or unreadable; "
                     "it cannot be resumed."
                 )
-            unknown = sorted(
-                p.name for p in self.root.iterdir() if p.name not in {STAGING_DIRNAME, "meta", "images"}
-            )
+            unknown = sorted(p.name for p in self.root.iterdir() if p.name not in {STAGING_DIRNAME, "meta", "images"})
             if unknown:
                 raise FileExistsError(
                     f"{self.root} exists but is not a LeRobot dataset (found {unknown}); choose another root."
@@ -284,9 +297,7 @@ class EpisodeWriter:
                 f"Could not load the dataset at {self.root} after repair ({type(err).__name__}: {err}). "
                 "Set HF_HUB_OFFLINE=1 to avoid Hub look-ups for local datasets."
             ) from err
-        rows = [
-            {k: v for k, v in row.items() if not k.startswith("stats/")} for row in ds.meta.episodes.to_list()
-        ]
+        rows = [{k: v for k, v in row.items() if not k.startswith("stats/")} for row in ds.meta.episodes.to_list()]
         self._num_episodes = ds.meta.total_episodes
         self._num_frames = ds.meta.total_frames
         self._attach(ds, rows)
@@ -350,9 +361,7 @@ class EpisodeWriter:
                 if shape == (1,) and arr.ndim == 1:
                     arr = arr[:, None]
                 if arr.ndim == 0 or arr.shape[1:] != shape:
-                    raise ValueError(
-                        f"{key}: expected shape (T, {', '.join(map(str, shape))}), got {arr.shape}"
-                    )
+                    raise ValueError(f"{key}: expected shape (T, {', '.join(map(str, shape))}), got {arr.shape}")
                 if arr.dtype != np.dtype(ft["dtype"]):
                     arr = arr.astype(ft["dtype"])
             if length is None:
@@ -448,9 +457,7 @@ class EpisodeWriter:
                 table = table.filter(pa.array(keep))
                 _atomic_write_parquet(table, path)
                 removed.append(f"rows of {path.relative_to(root)}")
-            rows.extend(
-                table.drop_columns([c for c in table.column_names if c.startswith("stats/")]).to_pylist()
-            )
+            rows.extend(table.drop_columns([c for c in table.column_names if c.startswith("stats/")]).to_pylist())
         rows.sort(key=lambda r: r["episode_index"])
         if [r["episode_index"] for r in rows] != list(range(n)):
             raise RuntimeError(
@@ -470,9 +477,7 @@ class EpisodeWriter:
             try:
                 num_rows = pq.read_metadata(path).num_rows
             except Exception as err:
-                raise RuntimeError(
-                    f"{root}: committed data file {path} is missing or damaged: {err}"
-                ) from err
+                raise RuntimeError(f"{root}: committed data file {path} is missing or damaged: {err}") from err
             if num_rows > expected:  # a LeRobot-shared file with rows of an uncommitted episode
                 table = pq.read_table(path)
                 mask = [int(i) < n for i in table.column("episode_index").to_pylist()]
@@ -501,11 +506,12 @@ class EpisodeWriter:
                 if lost:
                     raise RuntimeError(f"{root}: committed video files are missing: {lost}")
 
+        if self._prune_tasks(info):  # tasks.parquet is published first: it may hold a discarded task
+            removed.append("tasks of uncommitted episodes")
         if removed:
             logger.warning("Repaired %s: discarded leftovers of an interrupted write: %s", root, removed)
         if any(not r.endswith("/") for r in removed):
-            # The discarded episode may already be in stats.json / tasks.parquet (published before info).
-            self._prune_tasks(info)
+            # The discarded episode may already be in stats.json (published just before info.json).
             _recompute_stats(root, n)
 
         total_frames = sum(int(r["length"]) for r in rows)
@@ -513,18 +519,21 @@ class EpisodeWriter:
             info["total_frames"] = total_frames
             _atomic_write_json(info, root / _INFO)
 
-    def _prune_tasks(self, info: dict) -> None:
+    def _prune_tasks(self, info: dict) -> bool:
+        """Drop tasks beyond info's total_tasks (new tasks are appended, so committed indices stay)."""
         import pandas as pd
 
         path = self.root / _TASKS
         if not path.exists():
-            return
+            return False
         tasks = pd.read_parquet(path)
         keep = tasks["task_index"] < int(info["total_tasks"])
-        if not keep.all():
-            tmp = path.with_name(path.name + ".tmp")
-            tasks[keep].to_parquet(tmp)
-            _replace(tmp, path)
+        if keep.all():
+            return False
+        tmp = path.with_name(path.name + ".tmp")
+        tasks[keep].to_parquet(tmp)
+        _replace(tmp, path)
+        return True
 
     def _repair_empty(self) -> None:
         """Clear an unreadable 0-episode dataset (info.json torn while being created)."""
@@ -536,6 +545,9 @@ class EpisodeWriter:
 
     def _remove_empty_dataset(self) -> None:
         """Undo the creation of a dataset that never got an episode (only the files we made)."""
+        info = _read_info(self.root)
+        if info is None or int(info["total_episodes"]) != 0:  # disk is the truth, not our counters
+            return
         for name in (_INFO, _STATS, _TASKS):
             with contextlib.suppress(FileNotFoundError):
                 (self.root / name).unlink()

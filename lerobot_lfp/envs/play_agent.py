@@ -37,7 +37,8 @@ MAX_BEHAVIOUR_STEPS = 450
 def draw_style(rng: np.random.Generator) -> Style:
     fumble = rng.random() < FUMBLE_PROBABILITY
     angle = rng.uniform(0, 2 * np.pi)
-    offset = (rng.uniform(0.02, 0.035) if fumble else abs(rng.normal(0, 0.003))) * np.array([np.cos(angle), np.sin(angle)])
+    radius = rng.uniform(0.02, 0.035) if fumble else abs(rng.normal(0, 0.003))
+    offset = radius * np.array([np.cos(angle), np.sin(angle)])
     return Style(
         speed=float(rng.uniform(0.18, 0.40)),
         approach_height=float(rng.uniform(0.07, 0.14)),
@@ -62,7 +63,8 @@ def affordances(scene: Scene) -> dict[str, float]:
     if scene.drawer > 0.09:
         out["close_drawer"] = 2.0
     lo, hi = DESK_DROP_REGION
-    reachable_on_desk = b.on_desk and lo[0] - 0.04 <= b.pos[0] <= hi[0] + 0.05 and lo[1] - 0.06 <= b.pos[1] <= hi[1] + 0.04
+    x, y = b.pos[0], b.pos[1]
+    reachable_on_desk = b.on_desk and lo[0] - 0.04 <= x <= hi[0] + 0.05 and lo[1] - 0.06 <= y <= hi[1] + 0.04
     if reachable_on_desk:
         upright = b.tilt < 20
         out["grasp_lift"] = 2.0

@@ -22,7 +22,7 @@ from gymnasium import spaces
 
 from lerobot_lfp.envs.controller import ACTION_HIGH, ACTION_LOW, EndEffectorController
 from lerobot_lfp.envs.initial_state import MAX_PERTURBATION, apply_scene, sample_scene
-from lerobot_lfp.envs.scene import STATE_DIM, Scene
+from lerobot_lfp.envs.scene import STATE_DIM, Scene, SceneState
 from lerobot_lfp.envs.tasks import TASKS, achieved, check_task_name, snapshot
 from lerobot_lfp.envs.test_cases import TestCase, make_test_case
 
@@ -69,9 +69,10 @@ class PlaygroundEnv(gym.Env):
         obs = {"agent_pos": state_space, "robot_state": spaces.Dict({"goal_state": state_space})}
         if self.cameras:
             img = spaces.Box(0, 255, (image_size, image_size, 3), dtype=np.uint8)
-            obs["pixels"] = spaces.Dict({**{c: img for c in self.cameras}, **{f"goal_{c}": img for c in self.cameras}})
+            cams = {c: img for c in self.cameras} | {f"goal_{c}": img for c in self.cameras}
+            obs["pixels"] = spaces.Dict(cams)
         self.observation_space = spaces.Dict(obs)
-        self.current_task = self.task if self.task not in SPECIAL_TASKS else ("play" if self.task == "play" else TASKS[0])
+        self.current_task = TASKS[0] if self.task == "all" else self.task
         self.test_case: TestCase | None = None
         self._goal_state = np.zeros(STATE_DIM, dtype=np.float32)
         self._goal_images: dict[str, np.ndarray] = {}
@@ -115,6 +116,16 @@ class PlaygroundEnv(gym.Env):
         self._start = snapshot(self.scene)
         self._steps = 0
         return self._observation(), {"is_success": False, "task": self.current_task}
+
+    def reset_to_state(self, state: SceneState, task: str | None = None) -> dict:
+        """Restart the episode from a saved scene state (goal unchanged); returns the observation."""
+        if task is not None:
+            self.current_task = check_env_task(task)
+        self.scene.set_state(state)
+        self.controller.reset()
+        self._start = snapshot(self.scene)
+        self._steps = 0
+        return self._observation()
 
     def step(self, action: np.ndarray):
         self.controller.step(action)

@@ -101,6 +101,36 @@ def _light(i: int) -> Callable[[Snapshot, Snapshot], bool]:
     return lambda s, n: bool(n.lights[i] != s.lights[i])
 
 
+def _grasp_upright(s: Snapshot, n: Snapshot) -> bool:
+    return s.block.tilt < UPRIGHT_TILT and _lifted(s, n, LIFT_LOW) and n.block.tilt < UPRIGHT_TILT
+
+
+def _grasp_flat(s: Snapshot, n: Snapshot) -> bool:
+    return s.block.tilt > FLAT_TILT and _lifted(s, n, LIFT_LOW) and n.block.tilt > FLAT_TILT
+
+
+def _swept(axis: int, distance: float) -> Callable[[Snapshot, Snapshot], bool]:
+    """Slid along the desk by `distance` (signed) along world `axis`."""
+
+    def oracle(s: Snapshot, n: Snapshot) -> bool:
+        d = _slid(s, n)
+        return d is not None and np.sign(distance) * d[axis] >= abs(distance)
+
+    return oracle
+
+
+def _knocked(s: Snapshot, n: Snapshot) -> bool:
+    return s.block.tilt < UPRIGHT_TILT and n.block.tilt > FLAT_TILT and n.block.on_desk and not n.block.held
+
+
+def _put_in_shelf(s: Snapshot, n: Snapshot) -> bool:
+    return not s.block.in_shelf and n.block.in_shelf and not n.block.touched_by_gripper
+
+
+def _pulled_out_of_shelf(s: Snapshot, n: Snapshot) -> bool:
+    return s.block.in_shelf and n.block.on_desk and not n.block.touched_by_gripper
+
+
 @dataclass(frozen=True)
 class TaskSpec:
     name: str
@@ -108,41 +138,40 @@ class TaskSpec:
     oracle: Callable[[Snapshot, Snapshot], bool]
 
 
+_HELD = "held only by the gripper"
 TASK_TABLE: tuple[TaskSpec, ...] = (
-    TaskSpec("grasp_lift", f"block held only by the gripper, >= {LIFT_HIGH} m above its start height",
+    TaskSpec("grasp_lift", f"block {_HELD}, >= {LIFT_HIGH} m above its start height",
              lambda s, n: _lifted(s, n, LIFT_HIGH)),
-    TaskSpec("grasp_upright", f"block started upright (long axis < {UPRIGHT_TILT} deg from vertical); held only by "
-             f"the gripper >= {LIFT_LOW} m up and still upright", lambda s, n: s.block.tilt < UPRIGHT_TILT
-             and _lifted(s, n, LIFT_LOW) and n.block.tilt < UPRIGHT_TILT),
-    TaskSpec("grasp_flat", f"block started lying flat (long axis > {FLAT_TILT} deg from vertical); held only by "
-             f"the gripper >= {LIFT_LOW} m up and still flat", lambda s, n: s.block.tilt > FLAT_TILT
-             and _lifted(s, n, LIFT_LOW) and n.block.tilt > FLAT_TILT),
-    TaskSpec("open_sliding", f"sliding door moved >= {DOOR_DELTA} m towards open", lambda s, n: n.door - s.door >= DOOR_DELTA),
-    TaskSpec("close_sliding", f"sliding door moved >= {DOOR_DELTA} m towards closed", lambda s, n: s.door - n.door >= DOOR_DELTA),
+    TaskSpec("grasp_upright", f"block started upright (long axis < {UPRIGHT_TILT} deg from vertical); now {_HELD}, "
+             f">= {LIFT_LOW} m up and still upright", _grasp_upright),
+    TaskSpec("grasp_flat", f"block started lying flat (long axis > {FLAT_TILT} deg from vertical); now {_HELD}, "
+             f">= {LIFT_LOW} m up and still flat", _grasp_flat),
+    TaskSpec("open_sliding", f"sliding door moved >= {DOOR_DELTA} m towards open",
+             lambda s, n: n.door - s.door >= DOOR_DELTA),
+    TaskSpec("close_sliding", f"sliding door moved >= {DOOR_DELTA} m towards closed",
+             lambda s, n: s.door - n.door >= DOOR_DELTA),
     TaskSpec("open_drawer", f"drawer pulled out >= {DRAWER_DELTA} m", lambda s, n: n.drawer - s.drawer >= DRAWER_DELTA),
     TaskSpec("close_drawer", f"drawer pushed in >= {DRAWER_DELTA} m", lambda s, n: s.drawer - n.drawer >= DRAWER_DELTA),
-    TaskSpec("sweep_object", f"block slid >= {SWEEP_OBJECT_DISTANCE} m towards the robot (-x) along the desk, not carried",
-             lambda s, n: (d := _slid(s, n)) is not None and d[0] <= -SWEEP_OBJECT_DISTANCE),
-    TaskSpec("knock_object", f"block started upright (< {UPRIGHT_TILT} deg) and now lies on the desk (> {FLAT_TILT} deg), "
-             "not held", lambda s, n: s.block.tilt < UPRIGHT_TILT and n.block.tilt > FLAT_TILT
-             and n.block.on_desk and not n.block.held),
+    TaskSpec("sweep_object", f"block slid >= {SWEEP_OBJECT_DISTANCE} m towards the robot (-x) along the desk, "
+             "not carried", _swept(0, -SWEEP_OBJECT_DISTANCE)),
+    TaskSpec("knock_object", f"block started upright (< {UPRIGHT_TILT} deg) and now lies on the desk "
+             f"(> {FLAT_TILT} deg), not held", _knocked),
     TaskSpec("push_red_button", "red light changed state", _light(0)),
     TaskSpec("push_green_button", "green light changed state", _light(1)),
     TaskSpec("push_blue_button", "blue light changed state", _light(2)),
-    TaskSpec("rotate_left", f"block turned > {ROTATE_YAW} deg counter-clockwise about z (seen from above), tilt changed "
-             f"< {ROTATE_MAX_TILT} deg", lambda s, n: _rotated(s, n, 1.0)),
-    TaskSpec("rotate_right", f"block turned > {ROTATE_YAW} deg clockwise about z, tilt changed < {ROTATE_MAX_TILT} deg",
-             lambda s, n: _rotated(s, n, -1.0)),
+    TaskSpec("rotate_left", f"block turned > {ROTATE_YAW} deg counter-clockwise about z (seen from above), "
+             f"tilt changed < {ROTATE_MAX_TILT} deg", lambda s, n: _rotated(s, n, 1.0)),
+    TaskSpec("rotate_right", f"block turned > {ROTATE_YAW} deg clockwise about z, tilt changed "
+             f"< {ROTATE_MAX_TILT} deg", lambda s, n: _rotated(s, n, -1.0)),
     TaskSpec("sweep_left", f"block slid >= {SWEEP_DISTANCE} m to the robot's left (+y) along the desk, not carried",
-             lambda s, n: (d := _slid(s, n)) is not None and d[1] >= SWEEP_DISTANCE),
-    TaskSpec("sweep_right", f"block slid >= {SWEEP_DISTANCE} m to the robot's right (-y) along the desk, not carried",
-             lambda s, n: (d := _slid(s, n)) is not None and d[1] <= -SWEEP_DISTANCE),
+             _swept(1, SWEEP_DISTANCE)),
+    TaskSpec("sweep_right", f"block slid >= {SWEEP_DISTANCE} m to the robot's right (-y) along the desk, "
+             "not carried", _swept(1, -SWEEP_DISTANCE)),
     TaskSpec("put_in_shelf", "block was outside the shelf and now rests in it, released by the gripper",
-             lambda s, n: not s.block.in_shelf and n.block.in_shelf and not n.block.touched_by_gripper),
+             _put_in_shelf),
     TaskSpec("pull_out_of_shelf", "block was in the shelf and now rests on the desk, released by the gripper",
-             lambda s, n: s.block.in_shelf and n.block.on_desk and not n.block.touched_by_gripper),
+             _pulled_out_of_shelf),
 )  # fmt: skip
-
 TASKS: tuple[str, ...] = tuple(t.name for t in TASK_TABLE)
 TASK_SPECS = {t.name: t for t in TASK_TABLE}
 assert len(TASKS) == 18 and len(BUTTONS) == 3
