@@ -17,7 +17,7 @@ from lerobot_lfp.envs.scene import FINGER_MAX, Scene
 
 # Action bounds: [x, y, z] of the tool centre point in the world frame (metres), a unit quaternion
 # [w, x, y, z] for the gripper frame, and the gripper command in [0 (open), 1 (closed)].
-POSITION_LOW = np.array([0.05, -0.55, 0.0])
+POSITION_LOW = np.array([0.05, -0.55, -0.12])  # below the desk top: into the open drawer
 POSITION_HIGH = np.array([0.80, 0.55, 0.60])
 ACTION_LOW = np.concatenate([POSITION_LOW, -np.ones(4), [0.0]]).astype(np.float32)
 ACTION_HIGH = np.concatenate([POSITION_HIGH, np.ones(4), [1.0]]).astype(np.float32)

@@ -21,7 +21,6 @@ YAW_SPEED = 2.0  # rad/s
 # Gripper yaws the IK reaches comfortably near the desk (joint 7 sits near 1 rad at yaw 0).
 YAW_MIN, YAW_MAX = -1.6, 3.4
 SAFE_Z = 0.22  # travel height above the desk clutter
-SHELF_DROP_Z = 0.21  # TCP height when releasing the block above the shelf floor
 
 
 @dataclass
@@ -104,6 +103,12 @@ def block_axes(scene: Scene) -> tuple[np.ndarray, bool]:
     return rot, bool(tilt < UPRIGHT_TILT)
 
 
+def block_half_height(scene: Scene) -> float:
+    """Half of the block's vertical extent in its current orientation."""
+    rot, _ = block_axes(scene)
+    return float(np.abs(rot[2]) @ scene.block_half)
+
+
 def grasp_yaw(scene: Scene, prefer: float = 0.0, lo: float = YAW_MIN, hi: float = YAW_MAX) -> float:
     """A gripper yaw whose fingers close across two opposite faces of the block's short sides.
 
@@ -124,7 +129,7 @@ def grasp_yaw(scene: Scene, prefer: float = 0.0, lo: float = YAW_MIN, hi: float 
 # ----- skills --------------------------------------------------------------------------------------
 def _grasp_waypoints(scene: Scene, style: Style, yaw: float, lift_to: float) -> list[Waypoint]:
     b = scene.block_pos
-    grasp = np.array([b[0] + style.grasp_offset[0], b[1] + style.grasp_offset[1], max(b[2] + 0.005, 0.02)])
+    grasp = np.array([b[0] + style.grasp_offset[0], b[1] + style.grasp_offset[1], b[2] + 0.005])
     above = grasp + [0, 0, style.approach_height]
     v, p = style.speed, style.pause
     return [
@@ -141,12 +146,13 @@ def skill_grasp_lift(scene: Scene, style: Style, height: float | None = None) ->
 
 
 def skill_place(scene: Scene, style: Style, target: np.ndarray, carry_z: float = SAFE_Z,
-                release_z: float | None = None) -> list[Waypoint]:
-    """Grasp the block, carry it at `carry_z` and release it at `target` (x, y), then retreat."""
+                support_z: float = 0.0) -> list[Waypoint]:
+    """Grasp the block, carry it at `carry_z` and set it down at `target` (x, y) on a surface at height
+    `support_z` (desk 0, shelf floor, drawer floor), then retreat."""
     yaw = grasp_yaw(scene)
     b = scene.block_pos
     wps = _grasp_waypoints(scene, style, yaw, max(carry_z, b[2] + 0.05))
-    drop_z = release_z if release_z is not None else max(b[2] + 0.005, 0.02) + 0.01
+    drop_z = support_z + block_half_height(scene) + 0.015  # TCP is 5 mm above the block centre; 1 cm drop
     over = np.array([target[0], target[1], carry_z])
     down = np.array([target[0], target[1], drop_z])
     v = style.speed
@@ -266,8 +272,8 @@ def expert_plan(task: str, scene: Scene, rng: np.random.Generator, style: Style 
         return skill_door(scene, style, 0.11)
     if task == "close_sliding":
         return skill_door(scene, style, -0.11)
-    if task == "open_drawer":
-        return skill_drawer(scene, style, 0.10)
+    if task == "open_drawer":  # as far as it goes, less a margin
+        return skill_drawer(scene, style, max(0.10, scene.drawer_range[1] - 0.005 - scene.drawer))
     if task == "close_drawer":
         return skill_drawer(scene, style, -min(0.11, scene.drawer))
     if task == "sweep_object":
@@ -287,8 +293,7 @@ def expert_plan(task: str, scene: Scene, rng: np.random.Generator, style: Style 
         return skill_rotate(scene, style, -1.0)
     if task == "put_in_shelf":
         target = rng.uniform(*SHELF_DROP_REGION)
-        return skill_place(scene, style, target, carry_z=0.30, release_z=SHELF_DROP_Z + (b[2] - 0.02))
+        return skill_place(scene, style, target, carry_z=0.30, support_z=scene.shelf_floor_z)
     if task == "pull_out_of_shelf":
-        target = rng.uniform(*DESK_DROP_REGION)
-        return skill_place(scene, style, target, carry_z=0.30, release_z=0.03 + (b[2] - scene.shelf_floor_z - 0.02))
+        return skill_place(scene, style, rng.uniform(*DESK_DROP_REGION), carry_z=0.30)
     raise ValueError(f"no expert for task {task!r}")

@@ -20,13 +20,15 @@ from lerobot_lfp.envs.expert import (
     Style,
     Waypoint,
     WaypointFollower,
+    block_axes,
     expert_plan,
+    grasp_yaw,
     skill_button,
     skill_move_to,
     skill_place,
 )
 from lerobot_lfp.envs.scene import Scene
-from lerobot_lfp.envs.tasks import achieved, achieved_tasks, snapshot
+from lerobot_lfp.envs.tasks import TASK_SPECS, achieved, achieved_tasks, snapshot
 from lerobot_lfp.envs.test_cases import current_yaw
 
 FUMBLE_PROBABILITY = 0.08
@@ -46,6 +48,27 @@ def draw_style(rng: np.random.Generator) -> Style:
         pause=int(rng.integers(3, 15)) if rng.random() < 0.25 else 0,
         lift=float(rng.uniform(0.11, 0.20)),
     )
+
+
+PALM_HALF = np.array([0.025, 0.062])  # the palm's half extent along the hand's x and y (finger) axes, m
+OPEN_FINGERS_HALF = np.array([0.009, 0.056])  # the open fingers' half extent along the same axes, m
+
+
+def drawer_drop_region(scene: Scene) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """Where the held block can be set into the open drawer without the palm hitting the desk's edge.
+
+    None when the drawer is not open far enough for this block in its current orientation.
+    """
+    lo, hi, floor = scene.drawer_opening_region(margin=0.0)
+    rot, _ = block_axes(scene)
+    block_x = float(np.abs(rot[0]) @ scene.block_half)  # half extent of the block along world x
+    yaw = grasp_yaw(scene)
+    finger = np.array([np.sin(yaw), -np.cos(yaw)])
+    palm_x = PALM_HALF[1] * abs(finger[0]) + PALM_HALF[0] * abs(finger[1])
+    fingers_x = OPEN_FINGERS_HALF[1] * abs(finger[0]) + OPEN_FINGERS_HALF[0] * abs(finger[1])
+    lo = lo + [max(block_x, fingers_x) + 0.01, 0.06]  # clear of the drawer's front panel
+    hi = hi - [max(block_x, palm_x, fingers_x) + 0.01, 0.06]  # clear of the desk top's edge
+    return (lo, hi, floor) if np.all(lo <= hi) else None
 
 
 def affordances(scene: Scene) -> dict[str, float]:
@@ -83,7 +106,13 @@ def affordances(scene: Scene) -> dict[str, float]:
                 out["sweep_object"] = 2.5
     if b.in_shelf and not b.touched_by_gripper:
         out["pull_out_of_shelf"] = 3.0
-    if not reachable_on_desk and not b.in_shelf:
+    if reachable_on_desk and b.tilt > 70 and drawer_drop_region(scene) is not None:
+        out["put_in_drawer"] = 6.0  # flat only: an upright block would jam the drawer against the desk top
+    in_drawer = scene.block_in_drawer()
+    region = drawer_drop_region(scene) if in_drawer else None
+    if region is not None and np.all(b.pos[:2] >= region[0] - 0.01) and np.all(b.pos[:2] <= region[1] + 0.01):
+        out["take_out_of_drawer"] = 4.0
+    if not reachable_on_desk and not b.in_shelf and not in_drawer:
         out.pop("wander")  # block somewhere odd: keep playing with the rest of the desk
     return out
 
@@ -96,8 +125,11 @@ def behaviour_plan(name: str, scene: Scene, rng: np.random.Generator, style: Sty
     if name == "wander":
         pos = rng.uniform([0.25, -0.3, 0.12], [0.55, 0.35, 0.4])
         return skill_move_to(scene, style, pos, float(rng.uniform(-0.6, 0.6)), float(rng.random() < 0.5))
-    if name == "move_block":
+    if name in ("move_block", "take_out_of_drawer"):
         return skill_place(scene, style, rng.uniform(*DESK_DROP_REGION))
+    if name == "put_in_drawer":
+        lo, hi, floor = drawer_drop_region(scene)
+        return skill_place(scene, style, rng.uniform(lo, hi), support_z=floor)
     plan = expert_plan(name, scene, rng, style)
     if name in ("grasp_lift", "grasp_upright", "grasp_flat"):
         last = plan[-1]
@@ -144,7 +176,7 @@ class PlayAgent:
             follower = WaypointFollower(plan, scene.tcp_pos, current_yaw(scene), grip)
             start = snapshot(scene)
             seen: set[str] = set()
-            task = name if name not in ("button_sequence", "wander", "move_block") else None
+            task = name if name in TASK_SPECS else None
             success = False
             for _ in range(MAX_BEHAVIOUR_STEPS):
                 if follower.done:

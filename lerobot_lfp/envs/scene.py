@@ -124,6 +124,9 @@ class Scene:
         self.shelf_floor_z = float(m.geom("shelf_floor").pos[2] + m.geom("shelf_floor").size[2])
         self.door_handle_geom = m.geom("door_handle").id
         self.drawer_handle_geom = m.geom("drawer_handle").id
+        self.drawer_floor_geom = m.geom("drawer_bottom").id
+        desk = m.geom("desk_top")
+        self.desk_front_x = float(desk.pos[0] - desk.size[0])
         self.home_qpos = m.key("home").qpos.copy()
         self.lights = np.zeros(3)
         self.pressed = np.zeros(3)
@@ -184,6 +187,21 @@ class Scene:
     @property
     def drawer(self) -> float:
         return float(self.data.qpos[self.drawer_qpos])
+
+    def drawer_opening_region(self, margin: float = 0.045) -> tuple[np.ndarray, np.ndarray, float]:
+        """(xy low, xy high, floor z) of the part of the drawer's inside that is out from under the desk."""
+        m = self.model
+        floor = self.data.geom_xpos[self.drawer_floor_geom]
+        half = m.geom_size[self.drawer_floor_geom]
+        lo = np.array([floor[0] - half[0] + margin, floor[1] - half[1] + margin])
+        hi = np.array([self.desk_front_x - margin, floor[1] + half[1] - margin])
+        return lo, hi, float(floor[2] + half[2])
+
+    def block_in_drawer(self) -> bool:
+        b = self.block_pos
+        lo, hi, floor = self.drawer_opening_region(margin=0.0)
+        inside_y = lo[1] <= b[1] <= hi[1]
+        return bool(inside_y and b[2] < floor + 0.05 and b[0] < self.desk_front_x + 0.25)
 
     def geom_pos(self, geom_id: int) -> np.ndarray:
         return self.data.geom_xpos[geom_id].copy()

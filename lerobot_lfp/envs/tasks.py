@@ -25,7 +25,7 @@ ROTATE_YAW = 60.0  # degrees about world z
 ROTATE_MAX_TILT = 30.0  # degrees of change in the long axis' tilt allowed while rotating
 SWEEP_DISTANCE = 0.10  # m along y (sweep_left / sweep_right)
 SWEEP_OBJECT_DISTANCE = 0.08  # m towards the robot (sweep_object)
-ON_DESK_MAX_Z = 0.045  # m: block centre at most this high means it rests on the desk
+ON_DESK_MAX_Z = 0.045  # m: block centre at most this high (and above the desk top) means it rests on the desk
 SHELF_MARGIN = 0.005  # m
 
 
@@ -71,7 +71,7 @@ def snapshot(scene: Scene) -> Snapshot:
     touching = scene.block_contacts()
     gripper = touching & scene.arm_geoms
     held = bool(touching & scene.finger_geoms) and touching <= scene.arm_geoms
-    block = BlockFacts(pos=pos, rot=rot, tilt=tilt, on_desk=bool(pos[2] < ON_DESK_MAX_Z),
+    block = BlockFacts(pos=pos, rot=rot, tilt=tilt, on_desk=bool(0.0 < pos[2] < ON_DESK_MAX_Z),
                        in_shelf=in_shelf(scene, pos), held=held, touched_by_gripper=bool(gripper))
     return Snapshot(block=block, door=scene.door, drawer=scene.drawer, lights=scene.lights.copy())
 

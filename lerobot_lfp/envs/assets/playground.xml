@@ -36,9 +36,9 @@
         <general gainprm="2000" biasprm="0 -2000 -200" forcerange="-12 12"/>
       </default>
       <default class="finger">
-        <joint type="slide" range="0 0.04" damping="10" armature="0.01"/>
+        <joint type="slide" range="0 0.04" damping="30" armature="0.01"/>
         <geom type="box" rgba="0.2 0.2 0.22 1" friction="1.2 0.02 0.001" solref="0.004 1" condim="4"/>
-        <general gainprm="1000" biasprm="0 -1000 -50" forcerange="-25 25" ctrlrange="0 0.04"/>
+        <general gainprm="1000" biasprm="0 -1000 0" forcerange="-25 25" ctrlrange="0 0.04"/>
       </default>
     </default>
 
