@@ -18,8 +18,10 @@ import time
 from pathlib import Path
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
+os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: it picks its GL backend then
 
 import mujoco  # noqa: E402
+from readme_tables import update_block  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
 
 from lerobot_lfp.envs.playground_env import PlaygroundEnv  # noqa: E402
 
@@ -89,6 +91,7 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=6.0, help="timing window per measurement")
     parser.add_argument("--play-minutes", type=float, default=60.0)
     parser.add_argument("--out", type=Path, default=Path("results/playground/env_speed.json"))
+    parser.add_argument("--readme", type=Path, default=Path("README.md"), help="README whose speed table to update")
     args = parser.parse_args()
 
     state_env = PlaygroundEnv(task="all", cameras=())
@@ -111,7 +114,21 @@ def main() -> None:
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n")
+    update_block(args.readme, "speed", speed_table(result))
     print(json.dumps(result, indent=2))
+
+
+def speed_table(s: dict) -> str:
+    p = s["play_state_only_collection"]
+    return f"""| measurement | measured | target |
+|---|---|---|
+| raw `mj_step`, one 30 Hz control period (12 substeps), one core | {s['raw_mj_step_control_steps_per_s']:,} steps/s | |
+| `env.step`, state only, one core (IK + physics + lights + oracle + observation) | \
+{s['env_step_state_only_per_s']:,} steps/s | >= 1,500 |
+| ratio `env.step` / raw `mj_step` | {s['env_step_over_raw_ratio']} | |
+| `env.step` with two 128 px cameras, one core | {s['env_step_two_128px_cameras_per_s']:,} steps/s | >= 200 |
+| one hour of state-only play (108,000 frames) generated and written, 2 workers | \
+{p['wall_s']} s ({p['frames_per_s']:,} frames/s, {p['dataset_mb']} MB) | <= 300 s |"""
 
 
 if __name__ == "__main__":

@@ -10,18 +10,21 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
 
-import numpy as np
+os.environ.setdefault("MUJOCO_GL", "egl")  # before mujoco is imported: it picks its GL backend then
 
-import lerobot_lfp  # noqa: F401  (headless GL before mujoco loads)
-from lerobot_lfp.envs.controller import EndEffectorController
-from lerobot_lfp.envs.initial_state import apply_scene, sample_scene
-from lerobot_lfp.envs.play_agent import play_event_counts
-from lerobot_lfp.envs.scene import Scene
-from lerobot_lfp.envs.tasks import TASK_TABLE, TASKS
-from lerobot_lfp.envs.test_cases import run_expert
+import numpy as np  # noqa: E402
+from readme_tables import update_block  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
+
+from lerobot_lfp.envs.controller import EndEffectorController  # noqa: E402
+from lerobot_lfp.envs.initial_state import apply_scene, sample_scene  # noqa: E402
+from lerobot_lfp.envs.play_agent import play_event_counts  # noqa: E402
+from lerobot_lfp.envs.scene import Scene  # noqa: E402
+from lerobot_lfp.envs.tasks import TASK_TABLE, TASKS  # noqa: E402
+from lerobot_lfp.envs.test_cases import run_expert  # noqa: E402
 
 
 def tasks_markdown() -> str:
@@ -54,9 +57,11 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--play-minutes", type=float, default=60.0)
     parser.add_argument("--out", type=Path, default=Path("results/playground"))
+    parser.add_argument("--readme", type=Path, default=Path("README.md"), help="README whose tables to update")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "tasks.md").write_text(tasks_markdown())
+    update_block(args.readme, "tasks", tasks_markdown())
 
     t0 = time.perf_counter()
     success = expert_success(args.seeds)
@@ -66,6 +71,7 @@ def main() -> None:
     total = sum(v["successes"] for v in success.values())
     lines.append(f"| **all** | {total}/{args.seeds * len(TASKS)} ({100 * total / (args.seeds * len(TASKS)):.1f}%) | |")
     (args.out / "expert_success.md").write_text("\n".join(lines) + "\n")
+    update_block(args.readme, "expert", "\n".join(lines))
     print("\n".join(lines), f"\n({time.perf_counter() - t0:.0f} s)")
 
     t0 = time.perf_counter()
@@ -78,6 +84,7 @@ def main() -> None:
     lines = ["| task | oracle events per hour of play |", "|---|---|"]
     lines += [f"| `{t}` | {play['events_per_hour'][t]:g} |" for t in TASKS]
     (args.out / "play_events.md").write_text("\n".join(lines) + "\n")
+    update_block(args.readme, "play", "\n".join(lines))
     print("\n".join(lines), f"\n({play['wall_s']} s)")
 
 

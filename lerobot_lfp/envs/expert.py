@@ -115,12 +115,9 @@ def grasp_yaw(scene: Scene, prefer: float = 0.0, lo: float = YAW_MIN, hi: float 
     Fingers close along (sin yaw, -cos yaw): they must be parallel to a face normal of a short side.
     """
     rot, upright = block_axes(scene)
-    # A horizontal axis of the block that is a short side's normal.
-    axis = rot[:, 0] if upright else (rot[:, 0] if abs(rot[2, 0]) < 0.5 else rot[:, 1])
-    if not upright:
-        # Lying flat: the short horizontal axis is the one that is not the long (local z) axis.
-        long_axis = rot[:, 2]
-        axis = np.cross([0.0, 0.0, 1.0], long_axis)
+    # A horizontal normal of a short side: upright, the block's local x; lying flat, the horizontal
+    # direction across its long (local z) axis.
+    axis = rot[:, 0] if upright else np.cross([0.0, 0.0, 1.0], rot[:, 2])
     normal_yaw = float(np.arctan2(axis[1], axis[0]))
     yaw = normal_yaw + np.pi / 2  # fingers along the normal
     return wrap_yaw(yaw, np.pi / 2 if upright else np.pi, lo, hi, prefer)
@@ -150,15 +147,19 @@ def skill_place(scene: Scene, style: Style, target: np.ndarray, carry_z: float =
     """Grasp the block, carry it at `carry_z` and set it down at `target` (x, y) on a surface at height
     `support_z` (desk 0, shelf floor, drawer floor), then retreat."""
     yaw = grasp_yaw(scene)
-    b = scene.block_pos
-    wps = _grasp_waypoints(scene, style, yaw, max(carry_z, b[2] + 0.05))
+    grasp = _grasp_waypoints(scene, style, yaw, max(carry_z, scene.block_pos[2] + 0.05))
+    return grasp + set_down_waypoints(scene, style, target, yaw, carry_z, support_z)
+
+
+def set_down_waypoints(scene: Scene, style: Style, target: np.ndarray, yaw: float, carry_z: float = SAFE_Z,
+                       support_z: float = 0.0) -> list[Waypoint]:
+    """Carry the held block over `target` (x, y), lower it onto a surface at `support_z`, release, retreat."""
     drop_z = support_z + block_half_height(scene) + 0.015  # TCP is 5 mm above the block centre; 1 cm drop
     over = np.array([target[0], target[1], carry_z])
     down = np.array([target[0], target[1], drop_z])
     v = style.speed
-    wps += [Waypoint(over, yaw, 1.0, v, settle=style.pause), Waypoint(down, yaw, 1.0, v * 0.6),
+    return [Waypoint(over, yaw, 1.0, v, settle=style.pause), Waypoint(down, yaw, 1.0, v * 0.6),
             Waypoint(down, yaw, 0.0, v, settle=2), Waypoint(over, yaw, 0.0, v)]
-    return wps
 
 
 def skill_rotate(scene: Scene, style: Style, direction: float, angle: float = np.pi / 2) -> list[Waypoint]:

@@ -23,6 +23,7 @@ from lerobot_lfp.envs.expert import (
     block_axes,
     expert_plan,
     grasp_yaw,
+    set_down_waypoints,
     skill_button,
     skill_move_to,
     skill_place,
@@ -133,13 +134,9 @@ def behaviour_plan(name: str, scene: Scene, rng: np.random.Generator, style: Sty
     plan = expert_plan(name, scene, rng, style)
     if name in ("grasp_lift", "grasp_upright", "grasp_flat"):
         last = plan[-1]
-        target = rng.uniform(*DESK_DROP_REGION)
         hold = Waypoint(last.pos, last.yaw, 1.0, style.speed, settle=int(rng.integers(3, 20)))
-        place = skill_place(scene, style, target)[4:]  # the carry / release / retreat half of a place
-        for w in place:
-            w.yaw = last.yaw
-        plan += [hold, Waypoint(np.array([last.pos[0], last.pos[1], max(SAFE_Z, last.pos[2])]), last.yaw, 1.0,
-                                style.speed)] + place
+        plan += [hold, *set_down_waypoints(scene, style, rng.uniform(*DESK_DROP_REGION), last.yaw,
+                                           carry_z=max(SAFE_Z, last.pos[2]))]
     return plan
 
 
