@@ -9,6 +9,10 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 
 import pytest  # noqa: E402
+import torch  # noqa: E402
+
+# The policies under test are tiny: one thread beats two fighting over a shared 2-core machine.
+torch.set_num_threads(1)
 
 BIN = Path(sys.executable).parent
 

@@ -1,0 +1,1 @@
+"""The `bc` policy type: BC."""

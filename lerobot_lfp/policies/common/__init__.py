@@ -1,0 +1,1 @@
+"""Neural-network pieces shared by the policies: observation encoders and action heads."""

@@ -1,0 +1,125 @@
+"""Fields and LeRobot hooks shared by the four policy configs (lmp, gcbc, bc, mtbc).
+
+Every policy learns from windows: LeRobot loads `kappa_high` consecutive frames from `observation_delta_indices`
+and `action_delta_indices`, `drop_n_last_frames` keeps a window inside its episode, and the policy draws the
+window's length kappa ~ U{kappa_low..kappa_high} itself (hindsight relabelling: frame kappa - 1 is the goal).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.configs.policies import PreTrainedConfig
+from lerobot.configs.types import FeatureType, NormalizationMode
+from lerobot.optim.optimizers import AdamConfig
+from lerobot.utils.constants import ACTION, OBS_STATE
+
+ACTION_HEADS = ("logistic_mixture", "mse")
+ACTION_SAMPLING = ("sample", "mode")
+
+
+@dataclass
+class LfpConfig(PreTrainedConfig):
+    """Base of the lerobot_lfp policy configs; not registered itself."""
+
+    # Windows.
+    kappa_low: int = 16
+    kappa_high: int = 32
+    # Perception: an MLP for observation.state, a CNN with spatial softmax per camera. `image_keys`: None uses
+    # every camera of the dataset, [] none (state only), or the listed ones (each must exist).
+    image_keys: list[str] | None = None
+    state_hidden_dims: tuple[int, ...] = (256, 256)
+    state_embedding_dim: int = 64
+    image_embedding_dim: int = 64
+    # The RNN policy.
+    rnn_hidden_dim: int = 256
+    rnn_layers: int = 2
+    # Action head: PixelCNN++-style discretized logistic mixture, or a deterministic MSE head.
+    action_head: str = "logistic_mixture"
+    num_mixtures: int = 10
+    num_bins: int = 256
+    action_sampling: str = "sample"
+    # Training.
+    optimizer_lr: float = 2e-4
+    optimizer_weight_decay: float = 0.0
+    optimizer_grad_clip_norm: float = 10.0
+    push_to_hub: bool = False  # LeRobot's default True would force --policy.repo_id on every run
+
+    normalization_mapping: dict[str, NormalizationMode] = field(
+        default_factory=lambda: {
+            "VISUAL": NormalizationMode.IDENTITY,  # images stay in [0, 1]
+            "STATE": NormalizationMode.MEAN_STD,
+            "ACTION": NormalizationMode.MIN_MAX,  # the logistic mixture lives on [-1, 1]
+        }
+    )
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if not 2 <= self.kappa_low <= self.kappa_high:
+            raise ValueError(f"need 2 <= kappa_low <= kappa_high, got kappa_low={self.kappa_low}, "
+                             f"kappa_high={self.kappa_high}")
+        if self.action_head not in ACTION_HEADS:
+            raise ValueError(f"action_head {self.action_head!r} is not one of {ACTION_HEADS}")
+        if self.action_sampling not in ACTION_SAMPLING:
+            raise ValueError(f"action_sampling {self.action_sampling!r} is not one of {ACTION_SAMPLING}")
+        if self.num_bins < 2 or self.num_mixtures < 1:
+            raise ValueError(f"need num_bins >= 2 and num_mixtures >= 1, got {self.num_bins}, {self.num_mixtures}")
+
+    # ----- LeRobot hooks -----------------------------------------------------------------------
+    @property
+    def observation_delta_indices(self) -> list[int]:
+        return list(range(self.kappa_high))
+
+    @property
+    def action_delta_indices(self) -> list[int]:
+        return list(range(self.kappa_high))
+
+    @property
+    def reward_delta_indices(self) -> None:
+        return None
+
+    @property
+    def drop_n_last_frames(self) -> int:
+        """LeRobot 0.4.4 then samples with EpisodeAwareSampler, so no window runs past its episode."""
+        return self.kappa_high - 1
+
+    def get_optimizer_preset(self) -> AdamConfig:
+        return AdamConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay,
+                          grad_clip_norm=self.optimizer_grad_clip_norm)
+
+    def get_scheduler_preset(self) -> None:
+        return None
+
+    def validate_features(self) -> None:
+        """Clear errors for inputs the policy cannot use (LeRobot never calls this; the policy does)."""
+        if ACTION not in self.output_features:
+            raise ValueError(f"the dataset has no '{ACTION}' feature; got outputs {sorted(self.output_features)}")
+        if OBS_STATE not in self.input_features:
+            raise ValueError(f"the dataset has no '{OBS_STATE}' feature; got inputs {sorted(self.input_features)}")
+        for key in self.camera_keys:
+            shape = self.input_features[key].shape
+            if len(shape) != 3 or shape[0] != 3:
+                raise ValueError(f"camera {key} has shape {shape}; expected (3, H, W)")
+
+    @property
+    def camera_keys(self) -> list[str]:
+        available = sorted(k for k, ft in self.input_features.items() if ft.type is FeatureType.VISUAL)
+        if self.image_keys is None:
+            return available
+        missing = [k for k in self.image_keys if k not in available]
+        if missing:
+            raise ValueError(f"image_keys {missing} are not cameras of the dataset; it has {available or 'none'}")
+        return sorted(self.image_keys)
+
+    @property
+    def state_dim(self) -> int:
+        return self.input_features[OBS_STATE].shape[0]
+
+    @property
+    def action_dim(self) -> int:
+        return self.output_features[ACTION].shape[0]
+
+    @property
+    def image_size(self) -> int:
+        keys = self.camera_keys
+        return self.input_features[keys[0]].shape[-1] if keys else 0

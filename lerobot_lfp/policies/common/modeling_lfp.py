@@ -1,0 +1,297 @@
+"""The network and LeRobot policy shared by lmp, gcbc, bc and mtbc: they differ only in what the RNN policy
+is conditioned on (goal, latent plan, task id), so one module builds all four from switches.
+
+Training batches are windows of `kappa_high` frames (`observation.state` (B, K, D), cameras (B, K, 3, H, W),
+`action` (B, K, A), `action_is_pad` (B, K)). Each window's length kappa ~ U{kappa_low..kappa_high} is drawn
+here (or taken from `window_length` when a sampler already drew it); frame kappa - 1 is the hindsight goal and
+steps past kappa are masked out of the loss. At run time the goal arrives stacked as a second frame onto the
+state and each camera (see `processor_lfp.StackGoalProcessorStep`).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import deque
+
+import torch
+from lerobot.policies.pretrained import PreTrainedPolicy
+from lerobot.utils.constants import ACTION, OBS_STATE
+from torch import Tensor, nn
+
+from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
+from lerobot_lfp.policies.common.encoders import MLP, PerceptionEncoder
+from lerobot_lfp.policies.common.logistic_mixture import (
+    LogisticMixtureHead,
+    discretized_logistic_mixture_log_prob,
+    mode,
+    sample,
+)
+
+
+def sample_window_lengths(valid: Tensor, kappa_low: int, kappa_high: int, generator: torch.Generator | None = None
+                          ) -> Tensor:
+    """kappa ~ U{kappa_low..kappa_high} per window, cut to the window's unpadded length."""
+    b = valid.shape[0]
+    kappa = torch.randint(kappa_low, kappa_high + 1, (b,), generator=generator, device="cpu").to(valid.device)
+    available = valid.long().sum(dim=1).clamp(min=1)
+    return torch.minimum(kappa, available)
+
+
+def step_mask(kappa: Tensor, length: int) -> Tensor:
+    """(B, K) bool: True for the first kappa steps of each window."""
+    return torch.arange(length, device=kappa.device)[None, :] < kappa[:, None]
+
+
+def gather_frame(x: Tensor, index: Tensor) -> Tensor:
+    """x (B, K, ...) -> (B, ...) at per-row time `index` (B,)."""
+    idx = index.view(-1, *([1] * (x.dim() - 1))).expand(-1, 1, *x.shape[2:])
+    return x.gather(1, idx).squeeze(1)
+
+
+def check_episode_lengths(dataset_meta, config: LfpConfig) -> None:
+    """Windows never cross episodes: refuse data whose episodes are all too short for one."""
+    lengths = [int(n) for n in dataset_meta.episodes["length"]]
+    if not lengths or max(lengths) < config.kappa_low:
+        raise ValueError(f"every episode is shorter than kappa_low={config.kappa_low} frames (longest: "
+                         f"{max(lengths, default=0)}); lower --policy.kappa_low or record longer episodes")
+    short = sum(n < config.kappa_high for n in lengths)
+    if short:
+        logging.getLogger(__name__).warning(
+            "%d of %d episodes are shorter than kappa_high=%d and are skipped by LeRobot's sampler",
+            short, len(lengths), config.kappa_high)
+
+
+def diagonal_gaussian_kl(mu_q: Tensor, log_std_q: Tensor, mu_p: Tensor, log_std_p: Tensor) -> Tensor:
+    """KL(q || p) for diagonal Gaussians, summed over the last dim."""
+    var_q, var_p = (2 * log_std_q).exp(), (2 * log_std_p).exp()
+    return (log_std_p - log_std_q + (var_q + (mu_q - mu_p) ** 2) / (2 * var_p) - 0.5).sum(-1)
+
+
+class GaussianFromFeatures(nn.Module):
+    """Features -> (mean, log_std) of a diagonal Gaussian over the latent plan."""
+
+    def __init__(self, input_dim: int, latent_dim: int, min_log_std: float = -5.0, max_log_std: float = 2.0,
+                 initial_log_std: float = -4.0):
+        super().__init__()
+        self.out = nn.Linear(input_dim, 2 * latent_dim)
+        # Start with narrow plans: unit-variance noise on z would swamp the policy's input early in training.
+        with torch.no_grad():
+            self.out.bias[latent_dim:] = initial_log_std
+        self.min_log_std, self.max_log_std = min_log_std, max_log_std
+
+    def forward(self, x: Tensor) -> tuple[Tensor, Tensor]:
+        mu, log_std = self.out(x).chunk(2, dim=-1)
+        return mu, log_std.clamp(self.min_log_std, self.max_log_std)
+
+
+class SequencePolicyNet(nn.Module):
+    """Perception encoders + (plan recognition, plan proposal) + RNN policy + action head."""
+
+    def __init__(self, config: LfpConfig, use_goal: bool, use_plan: bool, num_tasks: int = 0):
+        super().__init__()
+        self.config, self.use_goal, self.use_plan, self.num_tasks = config, use_goal, use_plan, num_tasks
+        self.encoder = PerceptionEncoder(
+            state_dim=config.state_dim, image_keys=config.camera_keys, image_size=config.image_size,
+            state_hidden=tuple(config.state_hidden_dims), state_out=config.state_embedding_dim,
+            image_out=config.image_embedding_dim,
+        )
+        e = self.encoder.output_dim
+        cond = e if use_goal else 0
+        if use_plan:
+            z = config.latent_dim
+            self.recognition = nn.GRU(e, config.recognition_hidden_dim, batch_first=True, bidirectional=True)
+            self.recognition_head = GaussianFromFeatures(2 * config.recognition_hidden_dim, z)
+            self.proposal = nn.Sequential(MLP(2 * e, config.proposal_hidden_dims, config.proposal_hidden_dims[-1]),
+                                          nn.ReLU())
+            self.proposal_head = GaussianFromFeatures(config.proposal_hidden_dims[-1], z)
+            cond += z
+        if num_tasks:
+            self.task_embedding = nn.Embedding(num_tasks, config.task_embedding_dim)
+            cond += config.task_embedding_dim
+        self.rnn = nn.GRU(e + cond, config.rnn_hidden_dim, num_layers=config.rnn_layers, batch_first=True)
+        a = config.action_dim
+        if config.action_head == "logistic_mixture":
+            self.head = LogisticMixtureHead(config.rnn_hidden_dim, a, config.num_mixtures, config.num_bins)
+        else:
+            self.head = nn.Linear(config.rnn_hidden_dim, a)
+
+    # ----- pieces ----------------------------------------------------------------------------------
+    def encode(self, state: Tensor, images: dict[str, Tensor]) -> Tensor:
+        return self.encoder(state, images)
+
+    def recognize(self, features: Tensor, kappa: Tensor) -> tuple[Tensor, Tensor]:
+        packed = nn.utils.rnn.pack_padded_sequence(features, kappa.cpu(), batch_first=True, enforce_sorted=False)
+        _, h = self.recognition(packed)  # h: (2, B, H), forward and backward final states
+        return self.recognition_head(torch.cat([h[0], h[1]], dim=-1))
+
+    def propose(self, current: Tensor, goal: Tensor) -> tuple[Tensor, Tensor]:
+        return self.proposal_head(self.proposal(torch.cat([current, goal], dim=-1)))
+
+    def policy_step_inputs(self, features: Tensor, goal: Tensor | None, z: Tensor | None,
+                           task: Tensor | None) -> Tensor:
+        """Concatenate per-step features (B, T, E) with the conditioning, broadcast over T."""
+        parts = [features]
+        t = features.shape[1]
+        for c in (goal if self.use_goal else None, z if self.use_plan else None,
+                  self.task_embedding(task) if self.num_tasks else None):
+            if c is not None:
+                parts.append(c[:, None, :].expand(-1, t, -1))
+        return torch.cat(parts, dim=-1)
+
+
+class LfpPolicy(PreTrainedPolicy):
+    """LeRobot policy around `SequencePolicyNet`; subclasses set the switches."""
+
+    config_class = LfpConfig
+    name = "lfp"
+    use_goal = False
+    use_plan = False
+    use_task = False
+
+    def __init__(self, config: LfpConfig, dataset_meta=None, **kwargs) -> None:
+        super().__init__(config)
+        config.validate_features()
+        if dataset_meta is not None:
+            check_episode_lengths(dataset_meta, config)
+        self.config = config
+        num_tasks = len(config.task_names) if self.use_task else 0
+        self.net = SequencePolicyNet(config, self.use_goal, self.use_plan, num_tasks)
+        self.reset()
+
+    # ----- LeRobot API -----------------------------------------------------------------------------
+    def get_optim_params(self) -> dict:
+        return self.parameters()
+
+    def reset(self) -> None:
+        self._hidden: Tensor | None = None
+        self._plan: Tensor | None = None
+        self._steps = 0
+        self._queue: deque[Tensor] = deque()
+
+    def forward(self, batch: dict[str, Tensor], reduction: str = "mean") -> tuple[Tensor, dict]:
+        cfg = self.config
+        state = batch[OBS_STATE]
+        if state.dim() != 3:
+            raise ValueError(f"{OBS_STATE} has shape {tuple(state.shape)}; training expects windows (B, K, D)")
+        actions = batch[ACTION]
+        b, k = actions.shape[:2]
+        valid = ~batch.get(f"{ACTION}_is_pad", torch.zeros(b, k, dtype=torch.bool, device=actions.device))
+        if "window_length" in batch:
+            kappa = batch["window_length"].to(actions.device).long().clamp(1, k)
+        else:
+            kappa = sample_window_lengths(valid, cfg.kappa_low, min(cfg.kappa_high, k))
+        mask = step_mask(kappa, k) & valid
+        features = self.net.encode(state, self._images(batch))
+        goal = gather_frame(features, kappa - 1) if self.use_goal else None
+        z, kl = None, None
+        if self.use_plan:
+            mu_q, log_std_q = self.net.recognize(features, kappa)
+            mu_p, log_std_p = self.net.propose(features[:, 0], gather_frame(features, kappa - 1))
+            # Reparameterised sample while training; the posterior mean when evaluating a loss.
+            z = mu_q + log_std_q.exp() * torch.randn_like(mu_q) if self.training else mu_q
+            kl = diagonal_gaussian_kl(mu_q, log_std_q, mu_p, log_std_p)
+        task = self._task_ids(batch, b, actions.device) if self.use_task else None
+        hidden, _ = self.net.rnn(self.net.policy_step_inputs(features, goal, z, task))
+        nll = self._action_nll(hidden, actions)  # (B, K)
+        per_window = (nll * mask).sum(1) / mask.sum(1).clamp(min=1)
+        loss = per_window
+        info = {"action_nll": float(per_window.mean().detach()), "kappa_mean": float(kappa.float().mean())}
+        if kl is not None:
+            weighted = self.kl_weight() * self._kl_term(kl)
+            loss = loss + weighted
+            info["kl"] = float(kl.mean().detach())
+        if reduction == "none":
+            return loss, info
+        loss = loss.mean()
+        info["loss"] = float(loss.detach())
+        return loss, info
+
+    @torch.no_grad()
+    def select_action(self, batch: dict[str, Tensor]) -> Tensor:
+        """One action for the current step; the RNN state carries over until `reset()`."""
+        self.eval()
+        return self.predict_action_chunk(batch)[:, 0]
+
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
+        state = batch[OBS_STATE]
+        current, goal_state = self._split_goal(state)
+        images = self._images(batch)
+        cur_images = {k: v[:, 0] if v.dim() == 5 else v for k, v in images.items()}
+        features = self.net.encode(current[:, None], {k: v[:, None] for k, v in cur_images.items()})
+        goal = z = None
+        if self.use_goal or self.use_plan:
+            if goal_state is None:
+                raise ValueError(f"{self.name} needs a goal: stack it onto {OBS_STATE} as (B, 2, D) "
+                                 "(the playground env and the lfp_stack_goal processor step do this)")
+            goal_images = {k: v[:, 1] for k, v in images.items() if v.dim() == 5}
+            if len(goal_images) != len(images):
+                raise ValueError(f"{self.name} was trained with cameras {sorted(images)} but the goal images "
+                                 "are missing; run the env with the same cameras")
+            goal = self.net.encode(goal_state[:, None], {k: v[:, None] for k, v in goal_images.items()})[:, 0]
+        if self.use_plan:
+            if self._plan is None or self._steps % self.config.replan_every == 0:
+                mu, log_std = self.net.propose(features[:, 0], goal)
+                self._plan = mu + log_std.exp() * torch.randn_like(mu)
+            z = self._plan
+        task = self._task_ids(batch, state.shape[0], state.device) if self.use_task else None
+        hidden, self._hidden = self.net.rnn(self.net.policy_step_inputs(features, goal, z, task), self._hidden)
+        self._steps += 1
+        return self._decode(hidden)  # (B, 1, A)
+
+    def generate_model_card(self, dataset_repo_id: str, model_type: str, license: str | None,
+                            tags: list[str] | None):
+        """LeRobot's template says "Model type not recognized" for plugin types: name ours."""
+        from huggingface_hub import ModelCard, ModelCardData
+
+        data = ModelCardData(license=license or "apache-2.0", library_name="lerobot", pipeline_tag="robotics",
+                             tags=sorted(set(tags or []) | {"robotics", "lerobot", "lerobot_lfp", model_type}),
+                             model_name=model_type, datasets=dataset_repo_id)
+        body = (f"# {model_type} (lerobot_lfp)\n\nPolicy type `{model_type}` from lerobot_lfp (Learning Latent Plans "
+                f"from Play, Lynch et al. 2019), trained on `{dataset_repo_id}`. Load it with `--policy.path` once "
+                "the `lerobot_policy_lfp` package is installed.\n")
+        return ModelCard(f"---\n{data.to_yaml()}\n---\n\n{body}")
+
+    # ----- helpers ---------------------------------------------------------------------------------
+    def kl_weight(self) -> float:
+        return 0.0
+
+    def _kl_term(self, kl: Tensor) -> Tensor:
+        return kl
+
+    def _images(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        missing = [k for k in self.config.camera_keys if k not in batch]
+        if missing:
+            raise ValueError(f"the policy expects cameras {missing} that are not in the batch (keys: {sorted(batch)})")
+        return {k: batch[k] for k in self.config.camera_keys}
+
+    def _split_goal(self, state: Tensor) -> tuple[Tensor, Tensor | None]:
+        if state.dim() == 3 and state.shape[1] == 2:
+            return state[:, 0], state[:, 1]
+        if state.dim() == 2:
+            return state, None
+        raise ValueError(f"{OBS_STATE} has shape {tuple(state.shape)}; expected (B, D) or (B, 2, D) with the goal")
+
+    def _task_ids(self, batch: dict, b: int, device: torch.device) -> Tensor:
+        tasks = batch.get("task")
+        if tasks is None:
+            raise ValueError(f"{self.name} is conditioned on the task, but the batch has no 'task'")
+        if isinstance(tasks, str):
+            tasks = [tasks] * b
+        names = list(self.config.task_names)
+        unknown = sorted({t for t in tasks if t not in names})
+        if unknown:
+            raise ValueError(f"unknown task(s) {unknown}; this policy knows {names}")
+        return torch.tensor([names.index(t) for t in tasks], device=device)
+
+    def _action_nll(self, hidden: Tensor, actions: Tensor) -> Tensor:
+        if self.config.action_head == "logistic_mixture":
+            params = self.net.head(hidden)
+            return -discretized_logistic_mixture_log_prob(params, actions, self.config.num_bins).sum(-1)
+        return ((self.net.head(hidden) - actions) ** 2).sum(-1)
+
+    def _decode(self, hidden: Tensor) -> Tensor:
+        if self.config.action_head != "logistic_mixture":
+            return self.net.head(hidden)
+        params = self.net.head(hidden)
+        return sample(params) if self.config.action_sampling == "sample" else mode(params)

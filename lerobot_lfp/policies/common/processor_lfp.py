@@ -1,0 +1,94 @@
+"""Pre/post-processing shared by the lerobot_lfp policies, with LeRobot's standard step names.
+
+The one custom step, `lfp_stack_goal`, turns the playground's goal (which reaches the pipeline as
+`observation.robot_state["goal_state"]` and `observation.images.goal_<camera>`, the only forms that survive
+LeRobot 0.4.4's `preprocess_observation`) into a second frame stacked onto `observation.state` and each
+camera. Stacking onto existing keys means the normalizer treats the goal exactly like the current state,
+and survives LeRobot replacing the normalizer's features when fine-tuning.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+from lerobot.configs.types import PipelineFeatureType, PolicyFeature
+from lerobot.processor import (
+    AddBatchDimensionProcessorStep,
+    DeviceProcessorStep,
+    NormalizerProcessorStep,
+    ObservationProcessorStep,
+    PolicyAction,
+    PolicyProcessorPipeline,
+    ProcessorStepRegistry,
+    RenameObservationsProcessorStep,
+    UnnormalizerProcessorStep,
+)
+from lerobot.processor.converters import policy_action_to_transition, transition_to_policy_action
+from lerobot.utils.constants import (
+    OBS_IMAGES,
+    OBS_STATE,
+    OBS_STR,
+    POLICY_POSTPROCESSOR_DEFAULT_NAME,
+    POLICY_PREPROCESSOR_DEFAULT_NAME,
+)
+
+from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
+
+ROBOT_STATE = f"{OBS_STR}.robot_state"
+GOAL_STATE = "goal_state"
+GOAL_IMAGE_PREFIX = f"{OBS_IMAGES}.goal_"
+PrePostProcessors = tuple[
+    PolicyProcessorPipeline[dict[str, Any], dict[str, Any]], PolicyProcessorPipeline[PolicyAction, PolicyAction]
+]
+
+
+@dataclass
+@ProcessorStepRegistry.register(name="lfp_stack_goal")
+class StackGoalProcessorStep(ObservationProcessorStep):
+    """(B, D) state + goal (B, D) -> (B, 2, D); likewise each camera and its `goal_` image."""
+
+    def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
+        robot_state = observation.pop(ROBOT_STATE, None)
+        if isinstance(robot_state, dict) and GOAL_STATE in robot_state and OBS_STATE in observation:
+            state = observation[OBS_STATE]
+            goal = torch.as_tensor(robot_state[GOAL_STATE], dtype=state.dtype, device=state.device)
+            observation[OBS_STATE] = torch.stack([state, goal.reshape(state.shape)], dim=-2)
+        for key in [k for k in observation if k.startswith(GOAL_IMAGE_PREFIX)]:
+            goal_image = observation.pop(key)
+            camera = f"{OBS_IMAGES}.{key[len(GOAL_IMAGE_PREFIX):]}"
+            if camera in observation:
+                observation[camera] = torch.stack([observation[camera], goal_image], dim=-4)
+        return observation
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
+def make_lfp_pre_post_processors(
+    config: LfpConfig, dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None
+) -> PrePostProcessors:
+    """Rename -> batch -> stack goal -> device -> normalize; unnormalize -> cpu (LeRobot's step names)."""
+    features = {**config.input_features, **config.output_features}
+    pre = [
+        RenameObservationsProcessorStep(rename_map={}),
+        AddBatchDimensionProcessorStep(),
+        StackGoalProcessorStep(),
+        DeviceProcessorStep(device=config.device),
+        NormalizerProcessorStep(features=features, norm_map=config.normalization_mapping, stats=dataset_stats,
+                                device=config.device),
+    ]
+    post = [
+        UnnormalizerProcessorStep(features=config.output_features, norm_map=config.normalization_mapping,
+                                  stats=dataset_stats),
+        DeviceProcessorStep(device="cpu"),
+    ]
+    return (
+        PolicyProcessorPipeline[dict[str, Any], dict[str, Any]](steps=pre, name=POLICY_PREPROCESSOR_DEFAULT_NAME),
+        PolicyProcessorPipeline[PolicyAction, PolicyAction](
+            steps=post, name=POLICY_POSTPROCESSOR_DEFAULT_NAME, to_transition=policy_action_to_transition,
+            to_output=transition_to_policy_action),
+    )

@@ -1,0 +1,1 @@
+"""The `gcbc` policy type: Play-GCBC."""

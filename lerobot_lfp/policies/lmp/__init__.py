@@ -1,0 +1,1 @@
+"""The `lmp` policy type: Play-LMP."""

@@ -1,0 +1,34 @@
+"""Configuration of `--policy.type=lmp`.
+
+Play-LMP: a seq2seq CVAE. Plan recognition q(z | window) (a bidirectional GRU over the encoded window), plan
+proposal p(z | s_current, s_goal) (an MLP), and a GRU policy pi(a_t | s_t, s_goal, z) with a discretized logistic
+mixture head; loss = action NLL + beta * KL(q || p). At run time z is drawn from the proposal and re-planned every
+`replan_every` steps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from lerobot.configs.policies import PreTrainedConfig
+
+from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
+
+
+@PreTrainedConfig.register_subclass("lmp")
+@dataclass
+class LMPConfig(LfpConfig):
+    # The latent plan (the paper uses 256 dims and 2048-unit RNNs; these defaults train on 2 CPU cores).
+    latent_dim: int = 32
+    recognition_hidden_dim: int = 128
+    proposal_hidden_dims: tuple[int, ...] = (256, 256)
+    beta: float = 0.01  # KL weight, < 1 as in the paper
+    kl_warmup_steps: int = 0  # beta ramps linearly from 0 over this many optimizer steps
+    free_bits: float = 0.0  # nats per window of KL that are not penalised
+    replan_every: int = 32  # run-time re-planning period (the paper's kappa)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.beta < 0 or self.latent_dim < 1 or self.replan_every < 1:
+            raise ValueError(f"need beta >= 0, latent_dim >= 1, replan_every >= 1; got {self.beta}, "
+                             f"{self.latent_dim}, {self.replan_every}")

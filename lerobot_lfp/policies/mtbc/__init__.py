@@ -1,0 +1,1 @@
+"""The `mtbc` policy type: Multitask BC."""

@@ -1,0 +1,164 @@
+"""The four policy types on real play / demo datasets: losses, masking, overfitting, save/load, bad input."""
+
+import numpy as np
+import pytest
+import torch
+
+import lerobot_lfp
+
+lerobot_lfp.register()
+
+from lerobot.configs.policies import PreTrainedConfig  # noqa: E402
+from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
+from lerobot.policies.factory import make_policy, make_pre_post_processors  # noqa: E402
+
+from lerobot_lfp.data.collect import collect, demo_specs, play_specs  # noqa: E402
+from lerobot_lfp.policies.common.modeling_lfp import diagonal_gaussian_kl  # noqa: E402
+
+TINY = dict(state_hidden_dims=[32], state_embedding_dim=16, rnn_hidden_dim=32, rnn_layers=1, num_mixtures=3,
+            device="cpu")
+
+
+@pytest.fixture(scope="module")
+def play_root(tmp_path_factory):
+    root = tmp_path_factory.mktemp("pol") / "play"
+    collect(play_specs(0.5, seed=1, episode_minutes=0.25, cameras=(), image_size=32), root, "t/play", workers=1,
+            progress=False)
+    return root
+
+
+@pytest.fixture(scope="module")
+def demo_root(tmp_path_factory):
+    root = tmp_path_factory.mktemp("pol") / "demos"
+    collect(demo_specs(["push_red_button", "open_drawer"], 2, seed=0, cameras=(), image_size=32), root, "t/demos",
+            workers=1, progress=False)
+    return root
+
+
+def _policy(kind: str, root, repo_id: str, **overrides):
+    cfg = PreTrainedConfig.get_choice_class(kind)(**{**TINY, **overrides})
+    ds = LeRobotDataset(repo_id, root=root)
+    policy = make_policy(cfg, ds_meta=ds.meta)
+    return policy, ds
+
+
+def _windows(ds, cfg, n: int, seed: int = 0):
+    """n windows of kappa_high frames, as LeRobot's delta indices load them."""
+    from lerobot.datasets.factory import resolve_delta_timestamps
+
+    windowed = LeRobotDataset(ds.repo_id, root=ds.root, delta_timestamps=resolve_delta_timestamps(cfg, ds.meta))
+    starts = np.random.default_rng(seed).integers(0, ds.meta.episodes["length"][0] - cfg.kappa_high, n)
+    items = [windowed[int(s)] for s in starts]
+    batch = {k: torch.stack([it[k] for it in items]) for k in items[0] if isinstance(items[0][k], torch.Tensor)}
+    batch["task"] = [it["task"] for it in items]
+    return batch
+
+
+def _normalized(policy, ds, batch):
+    pre, _ = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
+    return pre(batch)
+
+
+def test_kl_matches_torch_distributions():
+    torch.manual_seed(0)
+    mu_q, mu_p = torch.randn(5, 7), torch.randn(5, 7)
+    ls_q, ls_p = torch.randn(5, 7) * 0.3, torch.randn(5, 7) * 0.3
+    q = torch.distributions.Normal(mu_q, ls_q.exp())
+    p = torch.distributions.Normal(mu_p, ls_p.exp())
+    expected = torch.distributions.kl_divergence(q, p).sum(-1)
+    torch.testing.assert_close(diagonal_gaussian_kl(mu_q, ls_q, mu_p, ls_p), expected)
+
+
+@pytest.mark.parametrize("kind", ["lmp", "gcbc"])
+def test_masked_loss_ignores_padding_and_steps_past_kappa(kind, play_root):
+    policy, ds = _policy(kind, play_root, "t/play")
+    batch = _normalized(policy, ds, _windows(ds, policy.config, 4))
+    kappa = torch.tensor([16, 20, 25, 32])
+    batch["window_length"] = kappa
+    batch["action_is_pad"] = torch.zeros(4, 32, dtype=torch.bool)
+    batch["action_is_pad"][0, 28:] = True
+    torch.manual_seed(3)
+    loss, _ = policy.forward(batch)
+    changed = {k: (v.clone() if isinstance(v, torch.Tensor) else v) for k, v in batch.items()}
+    for i, k in enumerate(kappa.tolist()):
+        changed["action"][i, k:] = torch.rand_like(changed["action"][i, k:]) * 2 - 1
+        changed["observation.state"][i, k:] += 5.0
+    torch.manual_seed(3)
+    loss_changed, _ = policy.forward(changed)
+    torch.testing.assert_close(loss, loss_changed)
+    changed["action"][0, 10] += 0.5  # inside the window: must matter
+    torch.manual_seed(3)
+    assert not torch.allclose(policy.forward(changed)[0], loss)
+
+
+def _eval_nll(policy, batch) -> float:
+    policy.eval()  # lmp: the posterior mean plan instead of a sample
+    with torch.no_grad():
+        nll = policy.forward(batch)[1]["action_nll"]
+    policy.train()
+    return nll
+
+
+@pytest.mark.parametrize("kind", ["lmp", "gcbc"])
+def test_tiny_policy_overfits_a_few_windows(kind, play_root):
+    torch.manual_seed(0)
+    policy, ds = _policy(kind, play_root, "t/play", kappa_low=32, rnn_hidden_dim=64, num_bins=64)
+    batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
+    optimizer = torch.optim.Adam(policy.parameters(), lr=1e-3)
+    first = _eval_nll(policy, batch)
+    for _ in range(1000):
+        loss, _ = policy.forward(batch)
+        optimizer.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(policy.parameters(), 10.0)  # as lerobot-train does
+        optimizer.step()
+    last = _eval_nll(policy, batch)
+    assert last < first / 10, f"{kind}: action NLL {first:.2f} -> {last:.2f}"
+
+
+@pytest.mark.parametrize("kind,root_name,repo", [("lmp", "play", "t/play"), ("gcbc", "play", "t/play"),
+                                                 ("bc", "demos", "t/demos"), ("mtbc", "demos", "t/demos")])
+def test_save_load_gives_identical_actions(kind, root_name, repo, play_root, demo_root, tmp_path):
+    root = play_root if root_name == "play" else demo_root
+    policy, ds = _policy(kind, root, repo)
+    pre, post = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
+    for thing in (policy, pre, post):
+        thing.save_pretrained(tmp_path)
+    loaded = type(policy).from_pretrained(tmp_path)
+    pre2, post2 = make_pre_post_processors(loaded.config, pretrained_path=str(tmp_path))
+    frame = ds[5]
+    goal = ds[40]
+    obs = {"observation.state": frame["observation.state"][None],
+           "observation.robot_state": {"goal_state": goal["observation.state"][None]},
+           "task": [frame["task"]]}
+    outs = []
+    for pol, p, q in ((policy, pre, post), (loaded, pre2, post2)):
+        pol.reset()
+        torch.manual_seed(7)
+        outs.append(torch.stack([q(pol.select_action(p(dict(obs)))) for _ in range(5)]))
+    torch.testing.assert_close(outs[0], outs[1])
+    assert outs[0].shape == (5, 1, 8)
+
+
+def test_bad_input_errors(play_root, tmp_path):
+    cls = PreTrainedConfig.get_choice_class("lmp")
+    with pytest.raises(ValueError, match="kappa_low <= kappa_high.*kappa_low=40, kappa_high=32"):
+        cls(kappa_low=40)
+    with pytest.raises(ValueError, match="every episode is shorter than kappa_low=600"):
+        _policy("lmp", play_root, "t/play", kappa_low=600, kappa_high=700)
+    with pytest.raises(ValueError, match=r"image_keys \['observation.images.static'\] are not cameras"):
+        _policy("gcbc", play_root, "t/play", image_keys=["observation.images.static"])
+    policy, ds = _policy("gcbc", play_root, "t/play")
+    cfg = policy.config
+    cfg.output_features = {}
+    with pytest.raises(ValueError, match="the dataset has no 'action' feature"):
+        cfg.validate_features()
+
+
+def test_policy_with_wrong_action_size_is_refused_by_the_env():
+    from lerobot_lfp.envs.playground_env import PlaygroundEnv
+
+    env = PlaygroundEnv(task="play", cameras=())
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"action has shape \(7,\), expected \(8,\)"):
+        env.step(np.zeros(7, dtype=np.float32))

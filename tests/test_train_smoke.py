@@ -1,0 +1,79 @@
+"""Real `lerobot-train` runs of the four policy types (20 steps each), in-training eval on the playground, and
+a run killed mid-way that `--resume=true` continues from its last checkpoint."""
+
+import json
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from lerobot_lfp.data.collect import collect, demo_specs, play_specs
+
+TINY = ["--policy.rnn_hidden_dim=32", "--policy.rnn_layers=1", "--policy.state_hidden_dims=[32]",
+        "--policy.num_mixtures=2", "--policy.device=cpu"]
+
+
+@pytest.fixture(scope="module")
+def datasets(tmp_path_factory):
+    base = tmp_path_factory.mktemp("train")
+    collect(play_specs(0.5, seed=2, episode_minutes=0.25, cameras=(), image_size=32), base / "play", "t/play",
+            workers=1, progress=False)
+    collect(demo_specs(["push_green_button", "close_drawer"], 2, seed=1, cameras=(), image_size=32), base / "demos",
+            "t/demos", workers=1, progress=False)
+    return base
+
+
+def _train_cmd(bin_dir: Path, kind: str, root: Path, repo: str, out: Path, steps: int, *extra: str) -> list[str]:
+    return [str(bin_dir / "lerobot-train"), f"--policy.type={kind}", f"--dataset.repo_id={repo}",
+            f"--dataset.root={root}", f"--steps={steps}", "--batch_size=4", "--num_workers=0", "--log_freq=10",
+            f"--save_freq={steps}", f"--output_dir={out}", "--wandb.enable=false", *TINY, *extra]
+
+
+def _last_step(out: Path) -> int:
+    state = out / "checkpoints" / "last" / "training_state" / "training_step.json"
+    return json.loads(state.read_text())["step"]
+
+
+@pytest.mark.parametrize("kind", ["lmp", "gcbc", "bc", "mtbc"])
+def test_lerobot_train_20_steps(kind, datasets, tmp_path, bin_dir, subprocess_env):
+    root, repo = (datasets / "play", "t/play") if kind in ("lmp", "gcbc") else (datasets / "demos", "t/demos")
+    extra = []
+    if kind == "lmp":  # in-training evaluation on the playground, state only
+        extra = ["--env.type=playground", "--env.task=all", "--env.cameras=[]", "--env.episode_length=10",
+                 "--eval_freq=20", "--eval.n_episodes=1", "--eval.batch_size=1"]
+    out = tmp_path / "run"
+    proc = subprocess.run(_train_cmd(bin_dir, kind, root, repo, out, 20, *extra), capture_output=True, text=True,
+                          env=subprocess_env, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert _last_step(out) == 20
+    model = out / "checkpoints" / "last" / "pretrained_model"
+    config = json.loads((model / "config.json").read_text())
+    assert config["type"] == kind and (model / "model.safetensors").exists()
+    assert (model / "policy_preprocessor.json").exists()
+    if kind == "lmp":
+        assert list((out / "eval").rglob("*.mp4")), "in-training evaluation wrote no rollout video"
+
+
+@pytest.mark.slow
+def test_killed_training_resumes_from_last_checkpoint(datasets, tmp_path, bin_dir, subprocess_env):
+    out = tmp_path / "run"
+    cmd = _train_cmd(bin_dir, "gcbc", datasets / "play", "t/play", out, 2000, "--save_freq=10")
+    cmd = [c for c in cmd if c != "--save_freq=2000"]
+    child = subprocess.Popen(cmd, env=subprocess_env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    state = out / "checkpoints" / "000010" / "training_state" / "training_step.json"
+    deadline = time.time() + 300
+    while not state.exists() and time.time() < deadline and child.poll() is None:
+        time.sleep(0.1)
+    time.sleep(0.5)
+    child.send_signal(signal.SIGKILL)
+    child.wait()
+    assert _last_step(out) >= 10
+    resumed = subprocess.run(
+        [str(bin_dir / "lerobot-train"),
+         f"--config_path={out}/checkpoints/last/pretrained_model/train_config.json", "--resume=true",
+         "--steps=30"], capture_output=True, text=True, env=subprocess_env, timeout=600)
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert _last_step(out) == 30
+    assert (out / "checkpoints" / "000020").exists() and (out / "checkpoints" / "000030").exists()
