@@ -77,3 +77,16 @@ def test_killed_training_resumes_from_last_checkpoint(datasets, tmp_path, bin_di
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     assert _last_step(out) == 30
     assert (out / "checkpoints" / "000020").exists() and (out / "checkpoints" / "000030").exists()
+
+
+def test_accelerate_launch_two_cpu_processes(datasets, tmp_path, bin_dir, subprocess_env):
+    """How users scale out: `accelerate launch` runs lerobot-train data-parallel (here 2 CPU processes, gloo)."""
+    out = tmp_path / "run"
+    env = {**subprocess_env, "CUDA_VISIBLE_DEVICES": ""}
+    cmd = [str(bin_dir / "accelerate"), "launch", "--multi_gpu", "--num_processes=2", "--num_machines=1",
+           "--mixed_precision=no", "--dynamo_backend=no", "--main_process_port=29531",
+           *_train_cmd(bin_dir, "gcbc", datasets / "play", "t/play", out, 10)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "Effective batch size: 4 x 2 = 8" in proc.stderr + proc.stdout
+    assert _last_step(out) == 10
