@@ -48,6 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
     rand.add_argument("--repo-id", default="local/lfp_random")
     _camera_args(rand)
 
+    sub.add_parser("train", help="lerobot-train with the in-memory hindsight window sampler (takes lerobot-train's "
+                   "arguments)", add_help=False)
     render = sub.add_parser("render", help="a picture of the desk and a video of expert rollouts")
     render.add_argument("--out", type=Path, required=True)
     render.add_argument("--tasks", default="open_drawer,push_red_button,put_in_shelf,rotate_left")
@@ -96,6 +98,12 @@ def _render(args: argparse.Namespace) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    if argv[:1] == ["train"]:  # lerobot-train's own arguments, passed through untouched
+        from lerobot_lfp.train import main as train_main
+
+        train_main(argv[1:])
+        return 0
     args = build_parser().parse_args(argv)
     try:
         if args.command == "collect":

@@ -90,3 +90,19 @@ def test_accelerate_launch_two_cpu_processes(datasets, tmp_path, bin_dir, subpro
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "Effective batch size: 4 x 2 = 8" in proc.stderr + proc.stdout
     assert _last_step(out) == 10
+
+
+def test_lerobot_lfp_train_fast_path_takes_lerobot_train_arguments(datasets, tmp_path, bin_dir, subprocess_env):
+    """`lerobot-lfp train` = lerobot-train's loop and arguments with the in-memory window sampler."""
+    out = tmp_path / "run"
+    cmd = _train_cmd(bin_dir, "lmp", datasets / "play", "t/play", out, 20)
+    cmd[0] = str(bin_dir / "lerobot-lfp")
+    cmd.insert(1, "train")
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=subprocess_env, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert _last_step(out) == 20
+    bad = subprocess.run([str(bin_dir / "lerobot-lfp"), "train", "--policy.type=act", "--dataset.repo_id=t/play",
+                          f"--dataset.root={datasets / 'play'}", f"--output_dir={tmp_path / 'bad'}",
+                          "--policy.push_to_hub=false", "--steps=1"],
+                         capture_output=True, text=True, env=subprocess_env, timeout=600)
+    assert bad.returncode != 0 and "serves windows to" in bad.stderr

@@ -1,0 +1,650 @@
+"""Hindsight-goal windows from play, held in memory: the fast path for Play-LMP / Play-GCBC training.
+
+LeRobot's own way to get a window (``LeRobotDataset(delta_timestamps=...)``) queries the Arrow table
+frame by frame and, for cameras, seeks and decodes every frame of every window from the video
+(~200-470 windows/s state-only here, ~20-30 with two 128 px cameras).  ``InMemoryWindows`` reads the dataset once:
+
+* ``observation.state`` and ``action`` of every frame into two contiguous float32 tensors, straight
+  from the parquet files with pyarrow (0.1-0.3 s for one hour of play here; ``LeRobotDataset.hf_dataset``
+  columns in torch format take ~1 s per 9,000 frames, in numpy format ~35 s for the hour);
+* each requested camera, decoded once with PyAV into a ``(N, H, W, 3)`` uint8 ``.npy`` memmap under
+  ``cache_dir`` (default ``<root>/.lfp_cache/``), reused on later runs when its fingerprint (video
+  files' sizes and mtimes, frame count, shape) still matches;
+* episode boundaries (``dataset_from_index`` / ``dataset_to_index``), tasks, features and stats from
+  the dataset's metadata.
+
+A window is drawn as in the paper's hindsight relabelling: ``kappa ~ U{kappa_low..kappa_high}``, then
+a start uniform over *all* valid ``(episode, start)`` pairs for that kappa (an episode of length
+``L`` has ``L - kappa + 1`` of them), so no window crosses an episode boundary.  Every window is
+padded to ``kappa_high`` steps: padded steps repeat the window's last real frame (the goal), so
+``x[..., kappa - 1, :]`` and ``x[..., -1, :]`` are both the goal, and ``<key>_is_pad`` flags them.
+
+Two ways to draw:
+
+* ``ds[i]`` / ``ds.get_batch(indices)``: deterministic in ``(seed, epoch, i)`` through a counter-based
+  hash (SplitMix64), so ``ds[i]`` is the same window in every process and DataLoader worker;
+  ``set_epoch(e)`` gives a fresh set of windows.  ``len(ds)`` is the number of frames.
+* ``ds.sample_batch(batch_size, generator)``: fresh windows from a ``torch.Generator``, the whole
+  batch gathered with one tensor index per key (no Python loop per item): the training loop's path.
+"""
+
+from __future__ import annotations
+
+import bisect
+import json
+import logging
+import os
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+logger = logging.getLogger(__name__)
+
+STATE_KEY = "observation.state"
+ACTION_KEY = "action"
+IMAGE_PREFIX = "observation.images."
+CACHE_VERSION = 1
+
+_U64 = np.uint64
+_GOLDEN = _U64(0x9E3779B97F4A7C15)
+_M1 = _U64(0xBF58476D1CE4E5B9)
+_M2 = _U64(0x94D049BB133111EB)
+
+
+def _splitmix64(x: np.ndarray) -> np.ndarray:
+    """SplitMix64 finaliser on a uint64 array (wrapping arithmetic)."""
+    with np.errstate(over="ignore"):
+        z = x + _GOLDEN
+        z = (z ^ (z >> _U64(30))) * _M1
+        z = (z ^ (z >> _U64(27))) * _M2
+        return z ^ (z >> _U64(31))
+
+
+_MASK = 2**64 - 1
+
+
+def _splitmix64_int(x: int) -> int:
+    """SplitMix64 finaliser on a Python int: the same numbers as ``_splitmix64`` on uint64 arrays."""
+    z = (x + 0x9E3779B97F4A7C15) & _MASK
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK
+    return z ^ (z >> 31)
+
+
+def _uniform01(h: np.ndarray) -> np.ndarray:
+    """uint64 hash -> float64 uniform in [0, 1) (53 random bits)."""
+    return (h >> _U64(11)).astype(np.float64) * (1.0 / 9007199254740992.0)
+
+
+class InMemoryWindows(torch.utils.data.Dataset):
+    """Variable-length (kappa) windows of a play dataset, padded to ``kappa_high``, from RAM.
+
+    Build it with :meth:`from_lerobot`.  Items follow LeRobot's batch layout: ``observation.state``
+    ``(kappa_high, S)``, ``action`` ``(kappa_high, A)``, ``observation.images.<cam>``
+    ``(kappa_high, 3, H, W)`` float32 in [0, 1], ``<key>_is_pad`` ``(kappa_high,)`` bool (True from
+    step ``kappa`` on), ``window_length`` = kappa, ``episode_index``, ``frame_index`` (window start
+    within its episode), ``index`` (global index of the start frame) and ``task`` (str).
+    """
+
+    def __init__(
+        self,
+        *,
+        state: np.ndarray | torch.Tensor,
+        action: np.ndarray | torch.Tensor,
+        episode_from: Sequence[int],
+        episode_to: Sequence[int],
+        episode_index: Sequence[int] | None = None,
+        frame_task_index: np.ndarray | None = None,
+        tasks: Sequence[str] = ("",),
+        fps: int = 30,
+        features: dict | None = None,
+        stats: dict | None = None,
+        images: dict[str, np.ndarray] | None = None,
+        image_paths: dict[str, Path] | None = None,
+        kappa_low: int = 16,
+        kappa_high: int = 32,
+        seed: int = 0,
+        root: Path | None = None,
+    ):
+        super().__init__()
+        kappa_low, kappa_high = _check_kappas(kappa_low, kappa_high)
+        self.kappa_low, self.kappa_high = kappa_low, kappa_high
+        self.seed = int(seed)
+        self.epoch = 0
+        self.root = root
+        self.fps = int(fps)
+        self.features = dict(features or {})
+        self.stats = stats or {}
+
+        self.state = torch.from_numpy(np.require(np.asarray(state, dtype=np.float32), requirements="CW"))
+        self.action = torch.from_numpy(np.require(np.asarray(action, dtype=np.float32), requirements="CW"))
+        if self.state.ndim != 2 or self.action.ndim != 2 or len(self.state) != len(self.action):
+            raise ValueError(
+                f"state and action must be (N, D) arrays of the same N, got {tuple(self.state.shape)} "
+                f"and {tuple(self.action.shape)}"
+            )
+        n_total = len(self.state)
+        ep_from = np.asarray(episode_from, dtype=np.int64)
+        ep_to = np.asarray(episode_to, dtype=np.int64)
+        if ep_from.shape != ep_to.shape or ep_from.ndim != 1 or len(ep_from) == 0:
+            raise ValueError(f"need one (from, to) pair per episode, got {ep_from.shape} and {ep_to.shape}")
+        if (ep_from < 0).any() or (ep_to > n_total).any() or (ep_to <= ep_from).any():
+            raise ValueError(f"episode boundaries must satisfy 0 <= from < to <= {n_total} (the number of frames)")
+        self.episode_from = torch.from_numpy(ep_from)
+        self.episode_to = torch.from_numpy(ep_to)
+        self.episode_length = self.episode_to - self.episode_from
+        self.episode_ids = torch.as_tensor(
+            np.arange(len(ep_from)) if episode_index is None else np.asarray(episode_index, dtype=np.int64)
+        )
+        self.tasks = list(tasks)
+        self.frame_task_index = (
+            torch.zeros(n_total, dtype=torch.int64)
+            if frame_task_index is None
+            else torch.as_tensor(np.asarray(frame_task_index, dtype=np.int64))
+        )
+        self.images: dict[str, np.ndarray] = dict(images or {})
+        self._image_paths = dict(image_paths or {})
+        for key, arr in self.images.items():
+            if arr.ndim != 4 or arr.shape[0] != n_total or arr.shape[-1] != 3:
+                raise ValueError(f"camera {key!r} array must be (N={n_total}, H, W, 3), got {arr.shape}")
+        self.image_keys = list(self.images)
+
+        longest = int(self.episode_length.max())
+        if longest < kappa_low:
+            raise ValueError(
+                f"every episode is shorter than kappa_low={kappa_low}: the longest has {longest} frames "
+                f"({len(ep_from)} episodes); lower kappa_low or record longer episodes"
+            )
+        # Feasible kappas: those with at least one valid start (all of them unless an episode is short).
+        self.kappa_max_feasible = min(kappa_high, longest)
+        if self.kappa_max_feasible < kappa_high:
+            logger.warning(
+                "the longest episode has %d frames < kappa_high=%d: kappa is drawn from %d..%d",
+                longest, kappa_high, kappa_low, self.kappa_max_feasible,
+            )
+        kappas = np.arange(kappa_low, self.kappa_max_feasible + 1)
+        lengths = self.episode_length.numpy()
+        starts = np.clip(lengths[None, :] - kappas[:, None] + 1, 0, None)  # (K, E) valid starts per episode
+        cum = np.zeros((len(kappas), len(lengths) + 1), dtype=np.int64)
+        np.cumsum(starts, axis=1, out=cum[:, 1:])
+        self._valid_starts = torch.from_numpy(starts)  # (K, E)
+        self._cum_starts = torch.from_numpy(cum)  # (K, E + 1): (episode, start) pairs before episode e
+        self._num_pairs = self._cum_starts[:, -1].clone()  # (K,) all valid (episode, start) pairs per kappa
+        self._steps = torch.arange(kappa_high)
+        # Plain-Python / numpy copies for the one-item path (__getitem__).
+        self._cum_lists = [row.tolist() for row in cum]
+        self._ep_from_list = ep_from.tolist()
+        self._offsets = np.minimum(np.arange(kappa_high)[None, :], kappas[:, None] - 1)  # (K, T) pad = goal
+
+    # ------------------------------------------------------------------------------------------------
+    # Construction from a LeRobot dataset
+    # ------------------------------------------------------------------------------------------------
+    @classmethod
+    def from_lerobot(
+        cls,
+        repo_id: str,
+        root: str | Path,
+        image_keys: Sequence[str] | None = None,
+        cache_dir: str | Path | None = None,
+        video_backend: str = "pyav",
+        *,
+        kappa_low: int = 16,
+        kappa_high: int = 32,
+        seed: int = 0,
+        episodes: Sequence[int] | None = None,
+    ) -> InMemoryWindows:
+        """Load a LeRobot v3.0 dataset stored at ``root`` (no network).
+
+        ``image_keys``: cameras to load, as ``observation.images.<cam>`` or ``<cam>``; None = state only.
+        ``episodes``: a subset of episode indices (e.g. a train/validation split); None = all.
+        """
+        from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
+
+        _check_kappas(kappa_low, kappa_high)  # fail before any I/O
+        root = Path(root)
+        if not (root / "meta" / "info.json").is_file():
+            raise FileNotFoundError(f"no LeRobot dataset at {root} (missing meta/info.json)")
+        if video_backend != "pyav":
+            raise ValueError(f"video_backend must be 'pyav' (the cache is decoded with PyAV), got {video_backend!r}")
+        meta = LeRobotDatasetMetadata(repo_id, root=root)
+        features = meta.features
+        for key in (STATE_KEY, ACTION_KEY):
+            if key not in features:
+                raise ValueError(
+                    f"dataset at {root} has no {key!r} feature; it has: {sorted(features)}"
+                )
+        cams = _resolve_image_keys(image_keys, features)
+
+        t0 = time.perf_counter()
+        state, action, task_index = _read_frames(root, meta)
+        load_s = time.perf_counter() - t0
+
+        eps = meta.episodes
+        ep_ids = np.asarray(eps["episode_index"], dtype=np.int64)
+        ep_from = np.asarray(eps["dataset_from_index"], dtype=np.int64)
+        ep_to = np.asarray(eps["dataset_to_index"], dtype=np.int64)
+        if episodes is not None:
+            wanted = [int(e) for e in episodes]
+            missing = sorted(set(wanted) - set(ep_ids.tolist()))
+            if missing:
+                raise ValueError(f"episodes {missing} not in the dataset (it has episodes 0..{len(ep_ids) - 1})")
+            sel = np.isin(ep_ids, wanted)
+            ep_ids, ep_from, ep_to = ep_ids[sel], ep_from[sel], ep_to[sel]
+
+        images, paths = {}, {}
+        t1 = time.perf_counter()
+        cache = Path(cache_dir) if cache_dir is not None else root / ".lfp_cache"
+        for key in cams:
+            images[key], paths[key] = _load_or_build_image_cache(root, meta, key, cache)
+        cache_s = time.perf_counter() - t1
+
+        tasks_df = meta.tasks  # indexed by task string, column task_index
+        tasks = [""] * (int(tasks_df["task_index"].max()) + 1 if len(tasks_df) else 1)
+        for name, row in tasks_df.iterrows():
+            tasks[int(row["task_index"])] = str(name)
+
+        ds = cls(
+            state=state,
+            action=action,
+            episode_from=ep_from,
+            episode_to=ep_to,
+            episode_index=ep_ids,
+            frame_task_index=task_index,
+            tasks=tasks,
+            fps=meta.fps,
+            features=features,
+            stats=meta.stats,
+            images=images,
+            image_paths=paths,
+            kappa_low=kappa_low,
+            kappa_high=kappa_high,
+            seed=seed,
+            root=root,
+        )
+        ds.repo_id = repo_id
+        ds.load_seconds = load_s
+        ds.image_cache_seconds = cache_s
+        return ds
+
+    # ------------------------------------------------------------------------------------------------
+    # Meta-like attributes
+    # ------------------------------------------------------------------------------------------------
+    @property
+    def num_frames(self) -> int:
+        """Frames in the selected episodes (= ``len(self)``, windows per epoch)."""
+        return int(self.episode_length.sum())
+
+    @property
+    def num_episodes(self) -> int:
+        return len(self.episode_from)
+
+    @property
+    def camera_keys(self) -> list[str]:
+        return list(self.image_keys)
+
+    def set_epoch(self, epoch: int) -> None:
+        """Windows of ``ds[i]`` depend on (seed, epoch, i): call once per epoch for fresh windows."""
+        self.epoch = int(epoch)
+
+    def nbytes(self) -> dict[str, int]:
+        """Bytes held: ``ram`` (state, action and index tensors) and ``memmap`` (camera caches on disk)."""
+        ram = sum(t.numel() * t.element_size() for t in (self.state, self.action, self.frame_task_index))
+        return {"ram": int(ram), "memmap": int(sum(a.nbytes for a in self.images.values()))}
+
+    def __len__(self) -> int:
+        return self.num_frames
+
+    def __repr__(self) -> str:
+        return (
+            f"{type(self).__name__}(frames={self.num_frames}, episodes={self.num_episodes}, fps={self.fps}, "
+            f"kappa={self.kappa_low}..{self.kappa_high}, cameras={self.image_keys}, seed={self.seed})"
+        )
+
+    # ------------------------------------------------------------------------------------------------
+    # Drawing windows
+    # ------------------------------------------------------------------------------------------------
+    def _pairs_to_windows(self, kappa: torch.Tensor, r: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """kappa (B,) and pair rank r (B,) in [0, num_pairs[kappa]) -> episode position (B,), start (B,)."""
+        row = kappa - self.kappa_low
+        cum = self._cum_starts[row]  # (B, E + 1)
+        ep = torch.searchsorted(cum, r.unsqueeze(1), right=True).squeeze(1) - 1
+        start = r - cum.gather(1, ep.unsqueeze(1)).squeeze(1)
+        return ep, start
+
+    def draw(self, indices: Sequence[int] | np.ndarray | torch.Tensor) -> tuple[torch.Tensor, ...]:
+        """The windows of items ``indices`` this epoch: (kappa, episode position, start), each (B,) int64."""
+        idx = np.asarray(indices, dtype=np.int64).reshape(-1)
+        n = len(self)
+        if ((idx < -n) | (idx >= n)).any():
+            bad = idx[(idx < -n) | (idx >= n)][0]
+            raise IndexError(f"index {bad} out of range for {n} windows")
+        idx = np.where(idx < 0, idx + n, idx).astype(np.uint64)
+        with np.errstate(over="ignore"):
+            key = _splitmix64(_splitmix64(np.array([self.seed & _MASK], dtype=np.uint64)) ^ _U64(self.epoch & _MASK))
+            h = _splitmix64(key ^ idx)
+            u_kappa = _uniform01(_splitmix64(h ^ _U64(0x1)))
+            u_start = _uniform01(_splitmix64(h ^ _U64(0x2)))
+        n_kappas = self.kappa_max_feasible - self.kappa_low + 1
+        kappa = torch.from_numpy(self.kappa_low + np.minimum((u_kappa * n_kappas).astype(np.int64), n_kappas - 1))
+        pairs = self._num_pairs[kappa - self.kappa_low]
+        r = torch.minimum((torch.from_numpy(u_start) * pairs.double()).long(), pairs - 1)
+        ep, start = self._pairs_to_windows(kappa, r)
+        return kappa, ep, start
+
+    def _draw_random(self, batch_size: int, generator: torch.Generator | None) -> tuple[torch.Tensor, ...]:
+        kappa = torch.randint(self.kappa_low, self.kappa_max_feasible + 1, (batch_size,), generator=generator)
+        pairs = self._num_pairs[kappa - self.kappa_low]
+        u = torch.rand(batch_size, dtype=torch.float64, generator=generator)
+        r = torch.minimum((u * pairs.double()).long(), pairs - 1)
+        ep, start = self._pairs_to_windows(kappa, r)
+        return kappa, ep, start
+
+    def _gather(
+        self,
+        kappa: torch.Tensor,
+        ep: torch.Tensor,
+        start: torch.Tensor,
+        *,
+        with_images: bool,
+        image_dtype: torch.dtype = torch.float32,
+        reuse: dict | None = None,
+    ) -> dict[str, Any]:
+        first = self.episode_from[ep] + start  # global index of the window's first frame
+        offsets = torch.minimum(self._steps.unsqueeze(0), (kappa - 1).unsqueeze(1))  # (B, T): pad = goal
+        gidx = first.unsqueeze(1) + offsets
+        pad = self._steps.unsqueeze(0) >= kappa.unsqueeze(1)
+        gidx_np = gidx.numpy()
+        batch: dict[str, Any] = {  # np.take: one gather per key, ~3x faster than torch indexing here
+            STATE_KEY: torch.from_numpy(np.take(self.state.numpy(), gidx_np, axis=0)),
+            ACTION_KEY: torch.from_numpy(np.take(self.action.numpy(), gidx_np, axis=0)),
+            f"{STATE_KEY}_is_pad": pad,
+            f"{ACTION_KEY}_is_pad": pad.clone(),
+            "window_length": kappa,
+            "episode_index": self.episode_ids[ep],
+            "frame_index": start,
+            "index": first,
+        }
+        if with_images:
+            for key in self.image_keys:
+                buf = reuse.get(key) if reuse is not None else None
+                batch[key] = self._gather_images(key, first, kappa, image_dtype, buf)
+                batch[f"{key}_is_pad"] = pad.clone()
+        task_idx = self.frame_task_index[first].tolist()
+        batch["task"] = [self.tasks[t] for t in task_idx]
+        return batch
+
+    def _gather_images(
+        self, key: str, first: torch.Tensor, kappa: torch.Tensor, dtype: torch.dtype, buf: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """(B, T, 3, H, W): the kappa real frames read from the memmap, padded steps repeat the goal."""
+        arr = self._image_array(key)
+        b, t = len(first), self.kappa_high
+        h, w = arr.shape[1], arr.shape[2]
+        shape = (b, t, 3, h, w)
+        if buf is not None and tuple(buf.shape) == shape and buf.dtype == dtype and buf.device.type == "cpu":
+            out = buf  # a fresh 768 MiB tensor per batch costs as much in page faults as filling it
+        else:
+            out = torch.empty(shape, dtype=dtype)
+        out_np = out.numpy()
+        # numpy, not torch, for the HWC -> CHW copy: torch's intra-op threads make this 10-20x slower on a
+        # busy 2-core machine. x / 255 in float32 (not x * (1 / 255)) gives LeRobot's values bit for bit.
+        for j in range(b):  # one contiguous memmap slice per window: a sequential read
+            s, k = int(first[j]), int(kappa[j])
+            src = arr[s : s + k].transpose(0, 3, 1, 2)
+            if dtype.is_floating_point:
+                np.divide(src, out_np.dtype.type(255), out=out_np[j, :k], casting="unsafe")
+            else:
+                np.copyto(out_np[j, :k], src, casting="unsafe")
+            if k < t:
+                out_np[j, k:] = out_np[j, k - 1]
+        return out
+
+    def _image_array(self, key: str) -> np.ndarray:
+        arr = self.images.get(key)
+        if arr is None:  # dropped by pickling (DataLoader spawn workers): reopen the memmap
+            arr = np.load(self._image_paths[key], mmap_mode="r")
+            self.images[key] = arr
+        return arr
+
+    def get_batch(self, indices: Sequence[int] | np.ndarray | torch.Tensor, *, with_images: bool = True) -> dict:
+        """Items ``indices`` stacked (the same windows as ``[self[i] for i in indices]``), vectorised."""
+        kappa, ep, start = self.draw(indices)
+        return self._gather(kappa, ep, start, with_images=with_images)
+
+    def sample_batch(
+        self,
+        batch_size: int,
+        generator: torch.Generator | None = None,
+        *,
+        with_images: bool = True,
+        image_dtype: torch.dtype = torch.float32,
+        out: dict | None = None,
+    ) -> dict:
+        """``batch_size`` fresh windows drawn with ``generator``, gathered with one index per key.
+
+        State and action come from one ``np.take`` gather each; cameras (when loaded and
+        ``with_images``) from one contiguous memmap slice per window.  ``image_dtype=torch.uint8``
+        skips the conversion (4x less memory; convert on the accelerator).  ``out``: a previous batch
+        whose camera tensors may be overwritten (same size and dtype), saving their allocation; only
+        pass it once that batch is no longer used (e.g. after a synchronous copy to the GPU).
+        """
+        if batch_size < 1:
+            raise ValueError(f"batch_size must be >= 1, got {batch_size}")
+        if image_dtype not in (torch.float32, torch.float16, torch.float64, torch.uint8):
+            raise ValueError(f"image_dtype must be torch.float32, float16, float64 or uint8, got {image_dtype}")
+        kappa, ep, start = self._draw_random(int(batch_size), generator)
+        return self._gather(kappa, ep, start, with_images=with_images, image_dtype=image_dtype, reuse=out)
+
+    def _draw_one(self, i: int) -> tuple[int, int, int]:
+        """``draw([i])`` in plain Python integers (the same numbers, ~10x less overhead per item)."""
+        n = len(self)
+        if not -n <= i < n:
+            raise IndexError(f"index {i} out of range for {n} windows")
+        if i < 0:
+            i += n
+        key = _splitmix64_int(_splitmix64_int(self.seed & _MASK) ^ (self.epoch & _MASK))
+        h = _splitmix64_int(key ^ i)
+        u_kappa = (_splitmix64_int(h ^ 1) >> 11) * (1.0 / 9007199254740992.0)
+        u_start = (_splitmix64_int(h ^ 2) >> 11) * (1.0 / 9007199254740992.0)
+        n_kappas = self.kappa_max_feasible - self.kappa_low + 1
+        row = min(int(u_kappa * n_kappas), n_kappas - 1)
+        cum = self._cum_lists[row]
+        pairs = cum[-1]
+        r = min(int(u_start * float(pairs)), pairs - 1)
+        ep = bisect.bisect_right(cum, r) - 1
+        return self.kappa_low + row, ep, r - cum[ep]
+
+    def __getitem__(self, i: int) -> dict[str, Any]:
+        kappa, ep, start = self._draw_one(int(i))
+        first = int(self._ep_from_list[ep]) + start
+        gidx = self._offsets[kappa - self.kappa_low] + first
+        pad = self._steps >= kappa
+        item: dict[str, Any] = {
+            STATE_KEY: torch.from_numpy(np.take(self.state.numpy(), gidx, axis=0)),
+            ACTION_KEY: torch.from_numpy(np.take(self.action.numpy(), gidx, axis=0)),
+            f"{STATE_KEY}_is_pad": pad,
+            f"{ACTION_KEY}_is_pad": pad.clone(),
+            "window_length": torch.tensor(kappa),
+            "episode_index": self.episode_ids[ep].clone(),
+            "frame_index": torch.tensor(start),
+            "index": torch.tensor(first),
+        }
+        if self.image_keys:
+            t_first, t_kappa = torch.tensor([first]), torch.tensor([kappa])
+            for key in self.image_keys:
+                item[key] = self._gather_images(key, t_first, t_kappa, torch.float32)[0]
+                item[f"{key}_is_pad"] = pad.clone()
+        item["task"] = self.tasks[int(self.frame_task_index[first])]
+        return item
+
+    # DataLoader workers started with "spawn"/"forkserver" pickle the dataset: don't pickle the memmaps.
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        state["images"] = {}
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+
+
+# ----------------------------------------------------------------------------------------------------
+# Helpers
+# ----------------------------------------------------------------------------------------------------
+def _check_kappas(kappa_low: int, kappa_high: int) -> tuple[int, int]:
+    for name, v in (("kappa_low", kappa_low), ("kappa_high", kappa_high)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+            raise ValueError(f"{name} must be an integer, got {v!r}")
+    if kappa_low < 2:
+        raise ValueError(f"kappa_low must be >= 2 (a window needs a current frame and a goal frame), got {kappa_low}")
+    if kappa_low > kappa_high:
+        raise ValueError(f"kappa_low ({kappa_low}) must be <= kappa_high ({kappa_high})")
+    return int(kappa_low), int(kappa_high)
+
+
+def _resolve_image_keys(image_keys: Sequence[str] | None, features: dict) -> list[str]:
+    if image_keys is None:
+        return []
+    if isinstance(image_keys, str):
+        image_keys = [image_keys]
+    available = [k for k, ft in features.items() if ft.get("dtype") in ("video", "image")]
+    out = []
+    for key in image_keys:
+        full = key if key in features else IMAGE_PREFIX + key
+        if full not in available:
+            raise ValueError(f"image key {key!r} is not a camera of this dataset; available: {available}")
+        if features[full]["dtype"] != "video":
+            raise ValueError(
+                f"camera {full!r} is stored as dtype {features[full]['dtype']!r}; only 'video' cameras are cached"
+            )
+        if full not in out:
+            out.append(full)
+    return out
+
+
+def _read_frames(root: Path, meta) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """state (N, S), action (N, A) float32 and task_index (N,) int64 of every frame, in global index order."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    eps = meta.episodes  # the files the metadata references (not whatever else lies under data/)
+    pairs = sorted(set(zip(eps["data/chunk_index"], eps["data/file_index"], strict=True)))
+    files = [root / meta.data_path.format(chunk_index=c, file_index=f) for c, f in pairs]
+    missing = [str(f) for f in files if not f.is_file()]
+    if missing:
+        raise FileNotFoundError(f"dataset at {root}: data files listed in meta/episodes are missing: {missing[:3]}")
+    cols = [STATE_KEY, ACTION_KEY, "index", "task_index"]
+    table = pa.concat_tables([pq.read_table(f, columns=cols) for f in files])
+
+    def matrix(tab, col: str) -> np.ndarray:
+        dim = int(np.prod(meta.features[col]["shape"]))
+        flat = tab.column(col).combine_chunks().flatten().to_numpy(zero_copy_only=False)
+        return flat.astype(np.float32).reshape(-1, dim)  # a writable copy
+
+    index = table.column("index").to_numpy()
+    n = meta.total_frames
+    order = np.argsort(index, kind="stable")
+    if len(index) != n or not np.array_equal(index[order], np.arange(n)):
+        raise ValueError(
+            f"dataset at {root}: the parquet files hold {len(index)} rows whose 'index' is not 0..{n - 1} "
+            f"(meta says {n} frames); is a collection still running or was it interrupted?"
+        )
+    state, action = matrix(table, STATE_KEY), matrix(table, ACTION_KEY)
+    task = table.column("task_index").to_numpy().astype(np.int64)
+    if not np.array_equal(order, np.arange(n)):
+        state, action, task = state[order], action[order], task[order]
+    del table
+    pa.default_memory_pool().release_unused()  # else Arrow's allocator keeps the table's pages (~3x the data)
+    return np.ascontiguousarray(state), np.ascontiguousarray(action), task
+
+
+def _video_files(meta, key: str) -> list[str]:
+    """Video file of camera ``key`` for each episode (relative to the root), in episode order."""
+    eps = meta.episodes
+    chunks, files = eps[f"videos/{key}/chunk_index"], eps[f"videos/{key}/file_index"]
+    fmt = meta.video_path
+    return [fmt.format(video_key=key, chunk_index=c, file_index=f) for c, f in zip(chunks, files, strict=True)]
+
+
+def _video_fingerprint(root: Path, meta, key: str) -> dict:
+    files = sorted(set(_video_files(meta, key)))
+    out = []
+    for f in files:
+        st = (root / f).stat()
+        out.append([f, st.st_size, st.st_mtime_ns])
+    return {"files": out, "total_frames": meta.total_frames, "fps": meta.fps}
+
+
+def _load_or_build_image_cache(root: Path, meta, key: str, cache_dir: Path) -> tuple[np.ndarray, Path]:
+    """The (N, H, W, 3) uint8 memmap of camera ``key``, decoded once and reused while still valid."""
+    h, w, c = meta.features[key]["shape"]
+    shape = (meta.total_frames, int(h), int(w), int(c))
+    npy, side = cache_dir / f"{key}.npy", cache_dir / f"{key}.json"
+    want = {"version": CACHE_VERSION, "key": key, "shape": list(shape), **_video_fingerprint(root, meta, key)}
+    if npy.is_file() and side.is_file():
+        try:
+            have = json.loads(side.read_text())
+            arr = np.load(npy, mmap_mode="r")
+            if have == want and arr.shape == shape and arr.dtype == np.uint8:
+                return arr, npy
+            logger.info("image cache %s is stale (source or shape changed): rebuilding", npy)
+        except (OSError, ValueError) as e:  # truncated / corrupt: rebuild
+            logger.info("image cache %s unreadable (%s): rebuilding", npy, e)
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    side.unlink(missing_ok=True)  # the sidecar is written last: no sidecar = incomplete
+    tmp = cache_dir / f"{key}.npy.tmp{os.getpid()}"
+    try:
+        arr = np.lib.format.open_memmap(tmp, mode="w+", dtype=np.uint8, shape=shape)
+        _decode_camera(root, meta, key, arr)
+        arr.flush()
+        del arr
+        os.replace(tmp, npy)
+    finally:
+        tmp.unlink(missing_ok=True)
+    tmp_side = side.with_suffix(f".json.tmp{os.getpid()}")
+    tmp_side.write_text(json.dumps(want))
+    os.replace(tmp_side, side)
+    return np.load(npy, mmap_mode="r"), npy
+
+
+def _decode_camera(root: Path, meta, key: str, out: np.ndarray) -> None:
+    """Decode every video file of camera ``key`` once, writing frame ``t`` of episode ``e`` to
+    ``out[dataset_from_index[e] + t]``, matched by presentation time as LeRobot does."""
+    import av
+
+    eps = meta.episodes
+    fps = meta.fps
+    by_file: dict[str, list[tuple[float, int, int]]] = {}
+    rows = zip(_video_files(meta, key), eps[f"videos/{key}/from_timestamp"], eps["dataset_from_index"],
+               eps["length"], strict=True)
+    for path, t0, first, length in rows:
+        by_file.setdefault(path, []).append((float(t0), int(first), int(length)))
+    filled = np.zeros(len(out), dtype=bool)
+    for path, episodes in by_file.items():
+        episodes.sort()
+        froms = np.array([e[0] for e in episodes])
+        with av.open(str(root / path)) as container:
+            stream = container.streams.video[0]
+            stream.thread_type = "AUTO"
+            for frame in container.decode(stream):
+                t = float(frame.time)
+                j = int(np.searchsorted(froms, t + 0.25 / fps, side="right")) - 1
+                if j < 0:
+                    continue
+                t0, first, length = episodes[j]
+                fi = int(round((t - t0) * fps))
+                if 0 <= fi < length and abs(t - t0 - fi / fps) < 0.25 / fps:
+                    img = frame.to_ndarray(format="rgb24")
+                    if img.shape != out.shape[1:]:
+                        raise ValueError(f"{path}: frame of shape {img.shape}, features say {out.shape[1:]}")
+                    out[first + fi] = img
+                    filled[first + fi] = True
+    if not filled.all():
+        missing = np.flatnonzero(~filled)
+        raise RuntimeError(
+            f"camera {key!r}: {len(missing)} of {len(out)} frames not found in its videos "
+            f"(first missing global index {missing[0]})"
+        )
