@@ -162,3 +162,10 @@ def test_policy_with_wrong_action_size_is_refused_by_the_env():
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"action has shape \(7,\), expected \(8,\)"):
         env.step(np.zeros(7, dtype=np.float32))
+
+
+def test_model_card_names_the_policy_type(play_root):
+    policy, _ = _policy("lmp", play_root, "t/play")
+    card = str(policy.generate_model_card("user/lfp_play", "lmp", None, None))
+    assert "Model type not recognized" not in card
+    assert "lmp" in card and "user/lfp_play" in card and "lerobot_lfp" in card
