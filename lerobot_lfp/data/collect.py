@@ -228,10 +228,10 @@ def collect(
         todo = [s for s in specs if s.index >= done] if resume else specs
         if resume and done > len(specs):
             raise ValueError(f"{root} already holds {done} episodes, more than the {len(specs)} this collection makes")
-        total_frames = sum(s.frames for s in todo) if todo and todo[0].kind != "demo" else len(todo)
+        demos = bool(todo) and todo[0].kind == "demo"  # a demo's length is unknown until the expert succeeds
         bar = tqdm(
-            total=total_frames,
-            unit="frame" if todo and todo[0].kind != "demo" else "demo",
+            total=len(todo) if demos else sum(s.frames for s in todo),
+            unit="demo" if demos else "frame",
             disable=not progress,
             smoothing=0.1,
             dynamic_ncols=True,
@@ -242,7 +242,7 @@ def collect(
             results = pool.imap(_run_spec, todo) if pool else map(_run_spec, todo)
             for spec, frames, task in results:
                 writer.write_episode(frames, task)
-                bar.update(spec.frames if spec.kind != "demo" else 1)
+                bar.update(1 if demos else spec.frames)
         finally:
             bar.close()
             if pool is not None:

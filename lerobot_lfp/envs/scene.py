@@ -72,21 +72,6 @@ class SceneState:
     pressed: np.ndarray
     joint_command: np.ndarray = field(default_factory=lambda: np.zeros(7))
 
-    def copy(self) -> SceneState:
-        return SceneState(*(np.array(v, copy=True) for v in (self.qpos, self.qvel, self.ctrl, self.lights,
-                                                                self.pressed, self.joint_command)))
-
-    def to_flat(self) -> np.ndarray:
-        return np.concatenate([self.qpos, self.qvel, self.ctrl, self.lights, self.pressed, self.joint_command])
-
-    @classmethod
-    def from_flat(cls, flat: np.ndarray, nq: int, nv: int, nu: int) -> SceneState:
-        sizes = [nq, nv, nu, 3, 3, 7]
-        if flat.shape != (sum(sizes),):
-            raise ValueError(f"flat scene state has shape {flat.shape}, expected ({sum(sizes)},)")
-        parts = np.split(np.asarray(flat, dtype=np.float64), np.cumsum(sizes)[:-1])
-        return cls(*parts)
-
 
 class Scene:
     """One model + data pair with named views into it."""

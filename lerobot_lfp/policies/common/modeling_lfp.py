@@ -11,7 +11,6 @@ state and each camera (see `processor_lfp.StackGoalProcessorStep`).
 from __future__ import annotations
 
 import logging
-from collections import deque
 
 import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
@@ -166,7 +165,6 @@ class LfpPolicy(PreTrainedPolicy):
         self._hidden: Tensor | None = None
         self._plan: Tensor | None = None
         self._steps = 0
-        self._queue: deque[Tensor] = deque()
 
     def forward(self, batch: dict[str, Tensor], reduction: str = "mean") -> tuple[Tensor, dict]:
         cfg = self.config
