@@ -1,1 +1,1 @@
-"""Pictures, videos and (later) rerun recordings of the playground."""
+"""Pictures, videos and rerun recordings of the playground (rollouts and dataset episodes)."""

@@ -165,6 +165,8 @@ class LfpPolicy(PreTrainedPolicy):
         self._hidden: Tensor | None = None
         self._plan: Tensor | None = None
         self._steps = 0
+        # The latest re-plan ({"step", "z", "mean", "std"}), kept for the rerun recorder (`lerobot_lfp.viz`).
+        self.last_plan: dict[str, Tensor | int] | None = None
 
     def forward(self, batch: dict[str, Tensor], reduction: str = "mean") -> tuple[Tensor, dict]:
         cfg = self.config
@@ -231,6 +233,7 @@ class LfpPolicy(PreTrainedPolicy):
             if self._plan is None or self._steps % self.config.replan_every == 0:
                 mu, log_std = self.net.propose(features[:, 0], goal)
                 self._plan = mu + log_std.exp() * torch.randn_like(mu)
+                self.last_plan = {"step": self._steps, "z": self._plan, "mean": mu, "std": log_std.exp()}
             z = self._plan
         task = self._task_ids(batch, state.shape[0], state.device) if self.use_task else None
         hidden, self._hidden = self.net.rnn(self.net.policy_step_inputs(features, goal, z, task), self._hidden)
