@@ -55,7 +55,91 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--tasks", default="open_drawer,push_red_button,put_in_shelf,rotate_left")
     render.add_argument("--size", type=int, default=384)
     render.add_argument("--seed", type=int, default=0)
+    _viz_parsers(sub)
+    _hub_parsers(sub)
     return parser
+
+
+# ----- viz: rerun replay of rollouts and datasets (issue 5) ------------------------------------------------------
+def _rerun_sink_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--save", type=Path, help="write the recording to this .rrd file (open it with `rerun FILE`)")
+    p.add_argument("--spawn", action="store_true", help="also stream to a native rerun viewer (needs a display)")
+    p.add_argument("--serve", action="store_true", help="also stream to a `rerun --serve-web` web viewer")
+    p.add_argument("--grpc-port", type=int, default=9876, help="rerun gRPC port for --spawn / --serve")
+    p.add_argument("--web-port", type=int, default=9090, help="web viewer port for --serve")
+
+
+def _viz_parsers(sub) -> None:
+    viz = sub.add_parser("viz", help="rerun recordings of policy rollouts and dataset episodes")
+    kinds = viz.add_subparsers(dest="viz_kind", required=True)
+    roll = kinds.add_parser("rollout", help="run a policy on one task and record it")
+    roll.add_argument("--policy.path", dest="policy_path", required=True,
+                      help="a checkpoint's pretrained_model folder or a Hub id")
+    roll.add_argument("--task", required=True, help="one of the 18 tasks, or 'all' (seed s -> task s %% 18)")
+    roll.add_argument("--seed", type=int, default=0, help="test case index (reset seed)")
+    roll.add_argument("--perturbation", type=float, default=0.0, help="start end-effector offset, m")
+    roll.add_argument("--split", default="test", help="test case split: test or val")
+    roll.add_argument("--max-steps", type=int, default=300)
+    roll.add_argument("--render-size", type=int, default=256,
+                      help="state-only policies: render the static camera at this size for the recording (0: off)")
+    roll.add_argument("--device", default=None, help="torch device (default: the policy's, cpu without CUDA)")
+    _rerun_sink_args(roll)
+    data = kinds.add_parser("dataset", help="one dataset episode with the oracles' events on the timeline")
+    data.add_argument("--root", type=Path, required=True)
+    data.add_argument("--episode", type=int, default=0)
+    data.add_argument("--window", type=int, default=90,
+                      help="frames back to the scene each oracle compares with (default 90 = 3 s)")
+    _rerun_sink_args(data)
+
+
+def _viz(args: argparse.Namespace) -> None:
+    from lerobot_lfp.viz.rerun_sinks import close_recording, open_recording
+
+    rec = open_recording(f"lerobot_lfp_{args.viz_kind}", save=args.save, spawn=args.spawn, serve=args.serve,
+                         grpc_port=args.grpc_port, web_port=args.web_port)
+    if args.viz_kind == "rollout":
+        from lerobot_lfp.viz.rollout import record_rollout
+
+        s = record_rollout(args.policy_path, args.task, rec, seed=args.seed, perturbation=args.perturbation,
+                           split=args.split, max_steps=args.max_steps, render_size=args.render_size,
+                           device=args.device, save=args.save)
+        result = f"{s.task} seed {s.seed}: {'success' if s.success else 'failure'} after {s.steps} steps"
+        result += f", {s.replans} re-plans" if s.replans else ""
+    else:
+        from lerobot_lfp.viz.dataset_replay import record_dataset_episode
+
+        r = record_dataset_episode(args.root, args.episode, rec, window=args.window)
+        result = f"episode {r.episode}: {r.frames} frames, {len(r.events)} oracle events"
+    close_recording(rec)
+    print(result + (f"; wrote {args.save}" if args.save else ""))
+
+
+# ----- hub: datasets and policies on the Hugging Face Hub (issue 5) ----------------------------------------------
+def _hub_parsers(sub) -> None:
+    hub = sub.add_parser("hub", help="push / pull datasets and policies to / from the Hugging Face Hub")
+    ops = hub.add_subparsers(dest="hub_op", required=True)
+    push = ops.add_parser("push", help="upload a dataset root or a policy's pretrained_model folder")
+    push.add_argument("dir", type=Path)
+    push.add_argument("--repo-id", required=True, help="USER/NAME")
+    push.add_argument("--private", action="store_true")
+    push.add_argument("--eval-info", type=Path, default=None,
+                      help="policies: lerobot-eval's eval_info.json, its results go into the model card")
+    push.add_argument("--dataset-repo-id", default=None,
+                      help="policies: the training data, if the folder has no train_config.json")
+    pull = ops.add_parser("pull", help="download a dataset or policy repo into a folder")
+    pull.add_argument("repo_id", help="USER/NAME")
+    pull.add_argument("--root", type=Path, required=True)
+
+
+def _hub(args: argparse.Namespace) -> None:
+    from lerobot_lfp import hub
+
+    if args.hub_op == "push":
+        done = hub.push(args.dir, args.repo_id, private=args.private, eval_info=args.eval_info,
+                        dataset_repo_id=args.dataset_repo_id)
+    else:
+        done = hub.pull(args.repo_id, args.root)
+    print(done)
 
 
 def parse_tasks(text: str) -> list[str]:
@@ -110,6 +194,10 @@ def main(argv: list[str] | None = None) -> int:
             _collect(args)
         elif args.command == "render":
             _render(args)
+        elif args.command == "viz":
+            _viz(args)
+        elif args.command == "hub":
+            _hub(args)
     except (ValueError, FileExistsError, FileNotFoundError) as e:
         print(f"lerobot-lfp: error: {e}", file=sys.stderr)
         return 2
