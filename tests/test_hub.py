@@ -157,6 +157,11 @@ def test_policy_round_trip_card_and_lerobot_eval(data, hub, tmp_path, bin_dir):
     info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 1, proc.stdout[-2000:]
 
+    rrd = tmp_path / "hub_policy.rrd"  # viz rollout takes a Hub id too
+    out = _run(_cli(bin_dir, "viz", "rollout", "--policy.path=user/gcbc", "--task", "push_red_button",
+                    "--max-steps", "3", "--render-size", "0", "--save", str(rrd)), env).stdout
+    assert "after 3 steps" in out and rrd.stat().st_size > 0
+
 
 def _kill_when_stalled(cmd, env, stall, hub, ready=lambda: True) -> None:
     """Run cmd until it hangs on the stalled request and everything else it sent is done, then SIGKILL it."""
