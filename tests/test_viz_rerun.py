@@ -219,4 +219,4 @@ def test_viz_serve_hosts_a_web_viewer(play_root, tmp_path, bin_dir, subprocess_e
         import os
         import signal
 
-        os.kill(pid, signal.SIGTERM)
+        os.killpg(pid, signal.SIGTERM)  # the server's own process group (the rerun script and its binary)

@@ -67,7 +67,7 @@ def open_recording(application_id: str, save: str | Path | None = None, spawn: b
     if serve:
         proc, url = serve_web_viewer(grpc_port + 1 if spawn else grpc_port, web_port)  # spawn's viewer has grpc_port
         print(f"rerun web viewer: http://127.0.0.1:{web_port}/?url={url} (server pid {proc.pid}; stop it with "
-              f"`kill {proc.pid}`)")
+              f"`kill -- -{proc.pid}`)")  # its own process group: the `rerun` script runs the viewer binary
         sinks.append(rr.GrpcSink(url))
     rec.set_sinks(*sinks)
     return rec
