@@ -6,7 +6,8 @@ STAMP := $(VENV)/.installed
 export HF_HUB_OFFLINE := 1
 export MUJOCO_GL ?= egl
 
-.PHONY: install demo test lint bench clean
+.PHONY: install demo test lint bench reproduce clean
+PRESET ?= smoke
 
 install: $(STAMP)
 
@@ -30,6 +31,10 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_env.py
 	$(BIN)/python benchmarks/playground_report.py
+
+# The paper's study: `make reproduce PRESET=state` (under 2 h on 2 CPU cores) writes results/state/.
+reproduce: $(STAMP)
+	$(BIN)/lerobot-lfp reproduce --preset $(PRESET)
 
 clean:
 	rm -rf outputs

@@ -50,6 +50,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("train", help="lerobot-train with the in-memory hindsight window sampler (takes lerobot-train's "
                    "arguments)", add_help=False)
+    sub.add_parser("eval", help="lerobot-eval per task: success per task and on average with 95%% intervals (takes "
+                   "lerobot-eval's arguments)", add_help=False)
+    from lerobot_lfp.study.cli_reproduce import add_parser as add_reproduce
+
+    add_reproduce(sub)
     render = sub.add_parser("render", help="a picture of the desk and a video of expert rollouts")
     render.add_argument("--out", type=Path, required=True)
     render.add_argument("--tasks", default="open_drawer,push_red_button,put_in_shelf,rotate_left")
@@ -104,12 +109,24 @@ def main(argv: list[str] | None = None) -> int:
 
         train_main(argv[1:])
         return 0
+    if argv[:1] == ["eval"]:  # lerobot-eval's own arguments, evaluated per task
+        from lerobot_lfp.evaluation.cli_eval import main as eval_main
+
+        try:
+            return eval_main(argv[1:])
+        except (ValueError, FileNotFoundError) as e:
+            print(f"lerobot-lfp eval: error: {e}", file=sys.stderr)
+            return 2
     args = build_parser().parse_args(argv)
     try:
         if args.command == "collect":
             _collect(args)
         elif args.command == "render":
             _render(args)
+        elif args.command == "reproduce":
+            from lerobot_lfp.study.cli_reproduce import run as reproduce
+
+            return reproduce(args)
     except (ValueError, FileExistsError, FileNotFoundError) as e:
         print(f"lerobot-lfp: error: {e}", file=sys.stderr)
         return 2

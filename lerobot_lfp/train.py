@@ -24,11 +24,12 @@ class FreshWindows(torch.utils.data.Dataset):
     LeRobot cycles its DataLoader; without a new epoch per pass every epoch would repeat the same windows.
     """
 
-    episodes = None  # LeRobotDataset's "all episodes", read by lerobot-train's EpisodeAwareSampler
-
-    def __init__(self, windows, meta) -> None:
+    def __init__(self, windows, meta, episodes: list[int] | None = None) -> None:
         self.windows = windows
         self.meta = meta
+        # Read by lerobot-train's EpisodeAwareSampler (None = all): it then draws global frame indices of
+        # these episodes, which only seed a draw here (taken modulo the number of windows).
+        self.episodes = episodes
         self._calls = 0
 
     @property
@@ -45,7 +46,7 @@ class FreshWindows(torch.utils.data.Dataset):
     def __getitem__(self, i: int) -> dict:
         self.windows.set_epoch(self._calls // len(self.windows))
         self._calls += 1
-        return self.windows[i]
+        return self.windows[i % len(self.windows)]
 
 
 def make_window_dataset(cfg) -> FreshWindows:
@@ -59,17 +60,14 @@ def make_window_dataset(cfg) -> FreshWindows:
     if cfg.policy.type not in FAST_PATH_POLICIES:
         raise ValueError(f"lerobot-lfp train serves windows to {FAST_PATH_POLICIES}, not {cfg.policy.type!r}; "
                          "use lerobot-train for other policy types")
-    if cfg.dataset.episodes is not None:
-        raise ValueError("--dataset.episodes is not supported by the in-memory window sampler; collect a dataset "
-                         "with just those episodes instead")
     meta = LeRobotDatasetMetadata(cfg.dataset.repo_id, root=cfg.dataset.root, revision=cfg.dataset.revision)
     cameras = [k for k, ft in dataset_to_policy_features(meta.features).items() if ft.type is FeatureType.VISUAL]
     image_keys = cameras if cfg.policy.image_keys is None else list(cfg.policy.image_keys)
     windows = InMemoryWindows.from_lerobot(cfg.dataset.repo_id, meta.root, image_keys=image_keys,
                                            video_backend=cfg.dataset.video_backend if cameras else "pyav",
                                            kappa_low=cfg.policy.kappa_low, kappa_high=cfg.policy.kappa_high,
-                                           seed=cfg.seed or 0)
-    return FreshWindows(windows, meta)
+                                           episodes=cfg.dataset.episodes, seed=cfg.seed or 0)
+    return FreshWindows(windows, meta, cfg.dataset.episodes)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -16,4 +16,13 @@ from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
 @PreTrainedConfig.register_subclass("bc")
 @dataclass
 class BCConfig(LfpConfig):
-    """Everything it needs is in LfpConfig."""
+    """`task`: the one task this policy was trained for (evaluation runs it there); None if not recorded."""
+
+    task: str | None = None
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.task is not None:
+            from lerobot_lfp.envs.tasks import check_task_name
+
+            check_task_name(self.task)

@@ -14,7 +14,7 @@ import logging
 
 import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
-from lerobot.utils.constants import ACTION, OBS_STATE
+from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 from torch import Tensor, nn
 
 from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
@@ -214,6 +214,8 @@ class LfpPolicy(PreTrainedPolicy):
     def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
         state = batch[OBS_STATE]
         current, goal_state = self._split_goal(state)
+        if self._steps == 0:
+            self._check_no_unseen_cameras(batch)
         images = self._images(batch)
         cur_images = {k: v[:, 0] if v.dim() == 5 else v for k, v in images.items()}
         features = self.net.encode(current[:, None], {k: v[:, None] for k, v in cur_images.items()})
@@ -256,6 +258,17 @@ class LfpPolicy(PreTrainedPolicy):
 
     def _kl_term(self, kl: Tensor) -> Tensor:
         return kl
+
+    def _check_no_unseen_cameras(self, batch: dict[str, Tensor]) -> None:
+        """A policy trained on a state-only dataset, run on an env with cameras, is a mistake worth naming.
+
+        (`image_keys=[]` chosen on purpose is not: that policy ignores the cameras it was given.)
+        """
+        if self.config.image_keys is None and not self.config.camera_keys:
+            given = sorted(k for k in batch if k.startswith(f"{OBS_IMAGES}."))
+            if given:
+                raise ValueError(f"this {self.name} policy was trained on state only but the env gives cameras "
+                                 f"{given}; evaluate it on a state-only env (--env.cameras=[])")
 
     def _images(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
         missing = [k for k in self.config.camera_keys if k not in batch]

@@ -1,0 +1,1 @@
+"""Goal-conditioned evaluation on the playground's seeded test cases, per task, through LeRobot's rollout."""

@@ -1,0 +1,73 @@
+"""`lerobot-lfp eval`: lerobot-eval's arguments, run per task, with per-task success and a 95% interval.
+
+Stock `lerobot-eval --env.type=playground --env.task=all` works too (episode i runs case seed+i of task
+TASKS[(seed+i) % 18]) but reports one pooled rate. This entry point parses the same `EvalPipelineConfig`,
+evaluates `--eval.n_episodes` seeded cases *per task* (bc: only its own task) through LeRobot's `eval_policy`,
+and writes `eval_info.json` (LeRobot's schema plus `report`) and `eval_tasks.md` into `--output_dir`.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+VIDEOS_PER_TASK = 1
+
+
+def _policy_path_arg(argv: list[str]) -> str | None:
+    for i, a in enumerate(argv):
+        if a.startswith("--policy.path="):
+            return a.split("=", 1)[1]
+        if a == "--policy.path" and i + 1 < len(argv):
+            return argv[i + 1]
+    return None
+
+
+def run(cfg) -> dict:
+    """Evaluate `cfg` (a lerobot EvalPipelineConfig) and write the results into its output_dir."""
+    from lerobot_lfp.evaluation.runner import evaluate, load_policy, tasks_for
+    from lerobot_lfp.evaluation.stats import report_markdown
+
+    loaded = load_policy(cfg.policy.pretrained_path, device=str(cfg.policy.device or "cpu"), policy_cfg=cfg.policy)
+    tasks = tasks_for(loaded.config, cfg.env.task or "all")
+    out = Path(cfg.output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    result = evaluate(loaded, cfg.env, tasks, cfg.eval.n_episodes, seed=cfg.seed or 0,
+                      batch_size=cfg.eval.batch_size, videos_dir=out / "videos", videos_per_task=VIDEOS_PER_TASK,
+                      progress=True)
+    (out / "eval_info.json").write_text(json.dumps(result, indent=2) + "\n")
+    title = (f"{loaded.config.type} on {cfg.env.split} cases, perturbation {cfg.env.perturbation} m "
+             f"(seeds {cfg.seed}..{(cfg.seed or 0) + cfg.eval.n_episodes - 1} per task)")
+    (out / "eval_tasks.md").write_text(report_markdown(result["report"], title))
+    a = result["report"]["average"]
+    print(f"average over {a['tasks']} tasks: {100 * a['success']:.1f}% "
+          f"(95% CI {100 * a['ci95'][0]:.1f}-{100 * a['ci95'][1]:.1f}%, {a['episodes']} episodes); "
+          f"wrote {out / 'eval_info.json'}")
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    from lerobot.configs import parser
+    from lerobot.configs.eval import EvalPipelineConfig
+
+    import lerobot_lfp
+    from lerobot_lfp.evaluation.runner import check_policy_path
+
+    args = sys.argv[1:] if argv is None else argv
+    path = _policy_path_arg(args)
+    if path is None:
+        raise ValueError("--policy.path=<checkpoint dir or Hub id> is required")
+    check_policy_path(path)
+    lerobot_lfp.register()
+    def entry(cfg):
+        return run(cfg)
+
+    entry.__annotations__ = {"cfg": EvalPipelineConfig}  # parser.wrap reads the config class from here
+    saved = sys.argv
+    sys.argv = ["lerobot-eval", *args]
+    try:
+        parser.wrap()(entry)()
+    finally:
+        sys.argv = saved
+    return 0

@@ -1,0 +1,172 @@
+"""Evaluate a policy on the playground's seeded test cases, one vector env per task, with LeRobot's rollout.
+
+Each task gets its own `SyncVectorEnv` (seed s -> that task's case s of the chosen split) and LeRobot's
+`eval_policy` runs it: the same observation path, processors and success signal (`final_info["is_success"]`,
+set by the task oracles) as `lerobot-eval`. Envs are built one task at a time, so 18 tasks with cameras never
+hold 18 sets of renderers.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lerobot_lfp.envs.tasks import TASKS, check_task_name
+from lerobot_lfp.evaluation.retries import retry_summary
+from lerobot_lfp.evaluation.stats import task_report
+
+SINGLE_TASK_TYPES = ("bc",)
+
+
+@dataclass
+class LoadedPolicy:
+    """A checkpoint with its processors, ready for LeRobot's rollout."""
+
+    path: str
+    policy: Any
+    preprocessor: Any
+    postprocessor: Any
+
+    @property
+    def config(self):
+        return self.policy.config
+
+
+def check_policy_path(path: str | Path) -> str:
+    """A local checkpoint directory must hold config.json; anything else is treated as a Hub id."""
+    p = Path(path)
+    looks_local = p.is_absolute() or str(path).startswith(".") or p.exists() or str(path).count("/") != 1
+    if looks_local:
+        if not p.is_dir():
+            raise FileNotFoundError(f"policy checkpoint {str(path)!r} does not exist; expected a directory with "
+                                    "config.json and model.safetensors (e.g. <run>/checkpoints/last/pretrained_model)")
+        if not (p / "config.json").is_file():
+            raise FileNotFoundError(f"{str(path)!r} has no config.json; expected a pretrained_model directory")
+    return str(path)
+
+
+def policy_cameras(policy_cfg) -> tuple[list[str], int]:
+    """The env cameras a policy was trained with (names without `observation.images.`) and their size."""
+    keys = list(getattr(policy_cfg, "camera_keys", []))
+    cameras = [k.rsplit(".", 1)[-1] for k in keys]
+    size = policy_cfg.input_features[keys[0]].shape[-1] if keys else 128
+    return cameras, int(size)
+
+
+def load_policy(path: str | Path, device: str = "cpu", policy_cfg=None) -> LoadedPolicy:
+    """Load a checkpoint (local dir or Hub id) the way lerobot-eval does; `policy_cfg`: its config with overrides."""
+    from lerobot.configs.policies import PreTrainedConfig
+    from lerobot.policies.factory import make_policy, make_pre_post_processors
+
+    import lerobot_lfp
+    from lerobot_lfp.envs.configuration_playground import PlaygroundEnvConfig
+
+    lerobot_lfp.register()
+    path = check_policy_path(path)
+    cfg = PreTrainedConfig.from_pretrained(path) if policy_cfg is None else policy_cfg
+    cfg.pretrained_path = path
+    cfg.device = device
+    cameras, size = policy_cameras(cfg)
+    policy = make_policy(cfg, env_cfg=PlaygroundEnvConfig(cameras=cameras, image_size=size))
+    policy.eval()
+    pre, post = make_pre_post_processors(policy_cfg=cfg, pretrained_path=path,
+                                         preprocessor_overrides={"device_processor": {"device": device}})
+    return LoadedPolicy(path, policy, pre, post)
+
+
+def tasks_for(policy_cfg, task: str) -> list[str]:
+    """The tasks to evaluate for `--env.task`: bc is evaluated on the task it was trained for."""
+    own = getattr(policy_cfg, "task", None)
+    if policy_cfg.type in SINGLE_TASK_TYPES:
+        if task == "all":
+            if own is None:
+                raise ValueError(f"a {policy_cfg.type} policy does one task; pass --env.task=<one of {list(TASKS)}>")
+            return [own]
+        return [check_task_name(task)]
+    if task == "play":
+        raise ValueError("--env.task=play has no goal and no success signal; evaluate on 'all' or one task")
+    return list(TASKS) if task == "all" else [check_task_name(task)]
+
+
+def make_task_env(env_cfg, task: str, n_envs: int, action_log: dict | None = None):
+    """A SyncVectorEnv of `n_envs` copies of one task's env (same-step autoreset, as lerobot's make_env).
+
+    With `action_log`, each seeded episode's commanded actions and success land in it, keyed by seed.
+    """
+    import gymnasium as gym
+
+    from lerobot_lfp.envs.registration import gym_id, register_gym_envs
+    from lerobot_lfp.evaluation.action_log import ActionLog
+
+    register_gym_envs()
+
+    def make_one():
+        env = gym.make(gym_id(task), disable_env_checker=True, **env_cfg.gym_kwargs)
+        return env if action_log is None else ActionLog(env, action_log)
+
+    return gym.vector.SyncVectorEnv([make_one for _ in range(n_envs)],
+                                    autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
+
+
+def check_env_matches_policy(policy_cfg, env_cfg) -> None:
+    """Clear errors before any rollout when the env's cameras are not the ones the policy was trained with."""
+    cameras, size = policy_cameras(policy_cfg)
+    env_cameras = list(env_cfg.cameras)
+    if sorted(cameras) != sorted(env_cameras):
+        raise ValueError(f"the policy was trained with cameras {cameras or '[] (state only)'} but the env renders "
+                         f"{env_cameras or '[] (state only)'}; pass --env.cameras={cameras} (as JSON) to match")
+    if cameras and size != env_cfg.image_size:
+        raise ValueError(f"the policy was trained on {size} px images but the env renders {env_cfg.image_size} px; "
+                         f"pass --env.image_size={size}")
+
+
+def evaluate(loaded: LoadedPolicy, env_cfg, tasks: list[str], episodes_per_task: int, *, seed: int = 0,
+             batch_size: int = 10, videos_dir: Path | None = None, videos_per_task: int = 0,
+             record_actions: bool = False, progress: bool = False) -> dict:
+    """Run `episodes_per_task` seeded cases (seeds seed..seed+n-1) of each task; LeRobot's eval_info schema + report.
+
+    Returns {"per_task": [...], "per_group": {...}, "overall": {...}} as lerobot-eval writes it, plus "report"
+    (per-task success with 95% intervals and the average) and, with `record_actions`, "retries".
+    """
+    import torch
+    from lerobot.envs.factory import make_env_pre_post_processors
+    from lerobot.scripts.lerobot_eval import eval_policy
+
+    if episodes_per_task < 1:
+        raise ValueError(f"episodes_per_task must be >= 1, got {episodes_per_task}")
+    check_env_matches_policy(loaded.config, env_cfg)
+    env_pre, env_post = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=loaded.config)
+    start = time.time()
+    per_task, successes, rollouts = [], {}, []
+    for task_id, task in enumerate(tasks):
+        log: dict | None = {} if record_actions else None
+        env = make_task_env(env_cfg, task, min(batch_size, episodes_per_task), log)
+        try:
+            with torch.no_grad():
+                info = eval_policy(env, loaded.policy, env_pre, env_post, loaded.preprocessor, loaded.postprocessor,
+                                   n_episodes=episodes_per_task, max_episodes_rendered=videos_per_task,
+                                   videos_dir=None if videos_dir is None else Path(videos_dir) / task,
+                                   start_seed=seed)
+        finally:
+            env.close()
+        episodes = info["per_episode"]
+        successes[task] = [bool(e["success"]) for e in episodes]
+        per_task.append({"task_group": "playground", "task_id": task_id, "task": task,
+                         "metrics": {"successes": successes[task], "seeds": [e["seed"] for e in episodes],
+                                     "video_paths": info.get("video_paths", [])}})
+        if log is not None:
+            rollouts += [(task, log[e["seed"]][0], bool(e["success"])) for e in episodes if e["seed"] in log]
+        if progress:
+            print(f"  {task}: {100 * np.mean(successes[task]):.0f}% of {episodes_per_task}", flush=True)
+    report = task_report(successes)
+    all_ok = [s for v in successes.values() for s in v]
+    overall = {"pc_success": 100 * float(np.mean(all_ok)), "n_episodes": len(all_ok), "eval_s": time.time() - start}
+    out = {"per_task": per_task, "per_group": {"playground": dict(overall)}, "overall": overall, "report": report}
+    if record_actions:
+        out["retries"] = retry_summary(rollouts)
+    return out
+

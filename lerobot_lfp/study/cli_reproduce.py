@@ -1,0 +1,28 @@
+"""`lerobot-lfp reproduce`: argument parsing for the study (see `lerobot_lfp.study.pipeline`)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+
+def add_parser(sub) -> None:
+    r = sub.add_parser("reproduce", help="the paper's study end to end: collect, train, evaluate, report")
+    r.add_argument("--preset", required=True, help="smoke (minutes, CI), state (2 CPU cores, < 2 h) or pixels (GPU)")
+    r.add_argument("--out", type=Path, default=None, help="where the results go (default: results/<preset>)")
+    r.add_argument("--work", type=Path, default=None,
+                   help="datasets, checkpoints, logs (default: outputs/reproduce/<preset>); rerun to continue")
+
+
+def run(args: argparse.Namespace) -> int:
+    from lerobot_lfp.study.pipeline import Study
+    from lerobot_lfp.study.presets import get_preset
+
+    preset = get_preset(args.preset)
+    out = args.out or Path("results") / preset.name
+    work = args.work or Path("outputs/reproduce") / preset.name
+    summary = Study(preset, work, out).run("lerobot-lfp " + " ".join(sys.argv[1:]))
+    print(f"wrote {out / 'README.md'} and {out / 'summary.json'} "
+          f"({summary['wall_time_s'] / 60:.1f} min of wall time)")
+    return 0

@@ -1,0 +1,170 @@
+"""`lerobot-lfp reproduce --preset {smoke,state,pixels}`: the whole study from one command.
+
+Collect play, expert demos and random exploration; train lmp and gcbc on play, one bc per task and one
+mtbc on the demos, and lmp on smaller play budgets; pick each policy's checkpoint on validation cases;
+evaluate on the seeded test cases (and with perturbed starts); then coverage, the latent map and the report.
+Every step is a subprocess with a log under `<work>/logs` and a marker under `<work>/markers`: rerunning the
+command continues an interrupted study.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from lerobot_lfp.envs.tasks import TASKS
+from lerobot_lfp.study.jobs import Job, run_jobs
+from lerobot_lfp.study.presets import Preset
+
+PY = sys.executable
+CLI = [PY, "-m", "lerobot_lfp.cli"]
+REPO_IDS = {"play": "local/lfp_play", "demos": "local/lfp_demos", "random": "local/lfp_random"}
+
+
+class Study:
+    def __init__(self, preset: Preset, work: Path, out: Path) -> None:
+        self.p, self.work, self.out = preset, Path(work), Path(out)
+
+    # ----- paths ---------------------------------------------------------------------------------
+    def data(self, kind: str) -> Path:
+        return self.work / "data" / kind
+
+    def run_dir(self, name: str) -> Path:
+        return self.work / "train" / name
+
+    def eval_out(self, name: str) -> Path:
+        return self.work / "eval" / f"{name}.json"
+
+    # ----- jobs ----------------------------------------------------------------------------------
+    def jobs(self) -> list[Job]:
+        p = self.p
+        cams = [] if p.cameras else ["--no-images"]
+        size = ["--image-size", str(p.image_size)] if p.cameras else []
+        common = [*cams, *size, "--workers", "2", "--no-progress"]
+
+        def collect(kind: str, args: list[str]) -> Job:
+            root = self.data(kind)
+            return Job(f"collect_{kind}", lambda: [*CLI, "collect", kind, *args, "--root", str(root),
+                                                    "--repo-id", REPO_IDS[kind], "--seed", str(p.seed), *common,
+                                                    *(["--resume"] if root.exists() else [])],
+                       exclusive=True)
+
+        jobs = [
+            collect("play", ["--minutes", str(p.play_minutes), "--episode-minutes", str(p.episode_minutes)]),
+            collect("demos", ["--per-task", str(p.demos_per_task)]),
+            collect("random", ["--minutes", str(p.random_minutes), "--episode-minutes", str(p.episode_minutes)]),
+        ]
+        trains = [self._train("lmp", "lmp", "play"), self._train("gcbc", "gcbc", "play"),
+                  self._train("mtbc", "mtbc", "demos")]
+        trains += [self._train(f"lmp_{m:g}min", "lmp", "play", minutes=m) for m in p.ablation_minutes]
+        trains += [self._train(f"bc_{t}", "bc", "demos", task=t) for t in TASKS]
+        evals = [self._eval_job(name, [name]) for name in ("lmp", "gcbc", "mtbc")]
+        evals += [self._eval_job("bc", [f"bc_{t}" for t in TASKS])]
+        evals += [self._eval_job("ablation", ["lmp", *[f"lmp_{m:g}min" for m in p.ablation_minutes]])]
+        # Longest first within each stage keeps both lanes busy to the end.
+        order = ["train_lmp", "train_gcbc", *[f"train_lmp_{m:g}min" for m in p.ablation_minutes], "train_mtbc"]
+        trains.sort(key=lambda j: order.index(j.name) if j.name in order else len(order))
+        return jobs + trains + evals
+
+    def _train(self, name: str, policy: str, data: str, task: str | None = None, minutes: float | None = None) -> Job:
+        p = self.p
+        out = self.run_dir(name)
+        steps = p.ablation_steps if minutes is not None else p.steps[policy]
+        save = max(1, steps // 2) if minutes is not None else p.save_every[policy]
+
+        def command() -> list[str]:
+            args = [*CLI, "train", f"--policy.type={policy}", f"--dataset.repo_id={REPO_IDS[data]}",
+                    f"--dataset.root={self.data(data)}", "--dataset.video_backend=pyav", f"--output_dir={out}",
+                    f"--job_name={name}", f"--steps={steps}", f"--save_freq={save}", "--eval_freq=0",
+                    "--log_freq=100", f"--batch_size={p.batch_size}", "--num_workers=0", f"--seed={p.seed}",
+                    f"--policy.device={p.device}", "--wandb.enable=false", *p.policy_overrides.get(policy, [])]
+            if task is not None:
+                args += [f"--policy.task={task}", f"--dataset.episodes={episodes_of_task(self.data(data), task)}"]
+            if minutes is not None:
+                n = max(1, round(minutes / p.episode_minutes))
+                args += [f"--dataset.episodes={list(range(n))}"]
+            return args
+
+        return Job(f"train_{name}", command, deps=[f"collect_{data}"], before=lambda: shutil.rmtree(out, True))
+
+    def _candidates(self, name: str, max_step: int | None = None) -> list[str]:
+        root = self.run_dir(name) / "checkpoints"
+        steps = sorted(int(d.name) for d in root.iterdir() if d.name.isdigit())
+        steps = [s for s in steps if max_step is None or s <= max_step]
+        if not steps:
+            raise FileNotFoundError(f"no checkpoints of {name} under {root}")
+        return [str(root / f"{s:06d}" / "pretrained_model") for s in steps]
+
+    def _spec(self, name: str, tasks: list[str], candidates: list[str], perturbations: list[float],
+              test_episodes: int, record: bool = False) -> dict:
+        p = self.p
+        return {"name": name, "candidates": candidates, "tasks": tasks, "seed": 0, "threads": p.threads_per_lane,
+                "env": {"task": "all", "cameras": list(p.cameras), "image_size": p.image_size,
+                        "episode_length": p.episode_length},
+                "val_episodes": p.val_episodes_per_task, "test_episodes": test_episodes,
+                "perturbations": perturbations, "perturbed_episodes": p.perturbed_episodes_per_task,
+                "batch_size": p.eval_batch_size, "record_actions": record,
+                "videos_dir": str(self.work / "videos" / name) if record else None}
+
+    def _eval_job(self, name: str, runs: list[str]) -> Job:
+        p = self.p
+        spec_path, out = self.work / "eval" / f"{name}.spec.json", self.eval_out(name)
+
+        def perturb(policy: str) -> list[float]:
+            return list(p.perturbations) if policy in p.perturbed_policies else [0.0]
+
+        def command() -> list[str]:
+            if name == "bc":
+                specs = [self._spec(r, [r[3:]], self._candidates(r), perturb("bc"), p.test_episodes_per_task)
+                         for r in runs]
+            elif name == "ablation":
+                specs = [self._spec(f"lmp_{p.play_minutes:g}min", list(TASKS),
+                                    self._candidates("lmp", max_step=p.ablation_steps), [0.0],
+                                    p.perturbed_episodes_per_task)]
+                specs += [self._spec(r, list(TASKS), self._candidates(r), [0.0], p.perturbed_episodes_per_task)
+                          for r in runs[1:]]
+            else:
+                specs = [self._spec(name, list(TASKS), self._candidates(name), perturb(name),
+                                    p.test_episodes_per_task, record=name == "lmp")]
+            spec_path.parent.mkdir(parents=True, exist_ok=True)
+            spec_path.write_text(json.dumps(specs, indent=2))
+            return [PY, "-m", "lerobot_lfp.study.eval_job", str(spec_path), str(out)]
+
+        return Job(f"eval_{name}", command, deps=[f"train_{r}" for r in runs])
+
+    # ----- the whole run -------------------------------------------------------------------------
+    def run(self, command: str) -> dict:
+        self.work.mkdir(parents=True, exist_ok=True)
+        timing_path = self.work / "timing.json"
+        timing = json.loads(timing_path.read_text()) if timing_path.exists() else {"sessions": []}
+        t0 = time.time()
+        env = {"OMP_NUM_THREADS": str(self.p.threads_per_lane), "MKL_NUM_THREADS": str(self.p.threads_per_lane),
+               "HF_HUB_OFFLINE": "1", "TQDM_DISABLE": "1", "PYTHONUNBUFFERED": "1"}
+        try:
+            run_jobs(self.jobs(), self.work, self.p.lanes, env, log=lambda m: print(f"[reproduce] {m}", flush=True))
+            from lerobot_lfp.study.analysis import analyse
+
+            analysis = analyse(self)
+        finally:
+            timing["sessions"].append({"started": t0, "seconds": time.time() - t0})
+            timing_path.write_text(json.dumps(timing, indent=2))
+        wall = sum(s["seconds"] for s in timing["sessions"])
+        from lerobot_lfp.study.report import write_report
+
+        evals = {n: json.loads(self.eval_out(n).read_text()) for n in ("lmp", "gcbc", "mtbc", "bc", "ablation")}
+        return write_report(self, evals, analysis, wall, command)
+
+
+def episodes_of_task(root: Path, task: str) -> list[int]:
+    """Episode indices of a demos dataset whose task is `task`."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
+
+    meta = LeRobotDatasetMetadata("local/lfp_demos", root=root)
+    eps = meta.episodes
+    found = [int(e["episode_index"]) for e in eps if task in list(e["tasks"])]
+    if not found:
+        raise ValueError(f"no demos of task {task!r} in {root}")
+    return found

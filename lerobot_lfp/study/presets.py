@@ -1,0 +1,82 @@
+"""The sizes of one run of the study. `smoke` checks the machinery in CI, `state` fits 2 CPU cores in under
+2 hours, `pixels` is sized for one GPU."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+# The paper's averages over its 18 tasks (Lynch et al. 2019, Fig. 6 and Table 1), in 0..1.
+PAPER = {
+    "state": {"lmp": 0.855, "gcbc": 0.779, "bc": 0.703, "mtbc": 0.662},
+    "perturbed_0.4m": {"lmp": 0.788, "gcbc": 0.683, "bc": 0.232},
+    "pixels": {"lmp": 0.694, "bc": 0.665, "gcbc": 0.587},
+    "coverage_play_vs_demos": 4.2,
+    "coverage_play_vs_random": 14.4,
+}
+
+
+@dataclass(frozen=True)
+class Preset:
+    name: str
+    play_minutes: float
+    episode_minutes: float
+    demos_per_task: int
+    random_minutes: float
+    steps: dict[str, int]  # optimizer steps per policy type
+    save_every: dict[str, int]  # checkpoints kept as candidates for validation-based selection
+    ablation_minutes: tuple[float, ...]  # smaller play budgets (the main play budget is the last point)
+    ablation_steps: int
+    val_episodes_per_task: int
+    test_episodes_per_task: int
+    perturbations: tuple[float, ...]
+    perturbed_episodes_per_task: int
+    perturbed_policies: tuple[str, ...] = ("lmp", "gcbc", "bc")
+    cameras: tuple[str, ...] = ()
+    image_size: int = 128
+    episode_length: int = 300
+    batch_size: int = 64
+    eval_batch_size: int = 10
+    device: str = "cpu"
+    tsne_windows: int = 512
+    tsne_demos_per_task: int = 10
+    lanes: int = 2  # training/eval processes run side by side
+    threads_per_lane: int = 1
+    policy_overrides: dict[str, list[str]] = field(default_factory=dict)
+    seed: int = 1000
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+PRESETS = {
+    "smoke": Preset(
+        name="smoke", play_minutes=2, episode_minutes=1, demos_per_task=1, random_minutes=1,
+        steps={"lmp": 20, "gcbc": 20, "mtbc": 20, "bc": 10}, save_every={"lmp": 10, "gcbc": 10, "mtbc": 20, "bc": 10},
+        ablation_minutes=(1,), ablation_steps=10, val_episodes_per_task=1, test_episodes_per_task=1,
+        perturbations=(0.0, 0.4), perturbed_episodes_per_task=1, episode_length=40, batch_size=8,
+        eval_batch_size=1, tsne_windows=64, tsne_demos_per_task=1,
+        policy_overrides={t: ["--policy.rnn_hidden_dim=32", "--policy.state_hidden_dims=[32]"]
+                          for t in ("lmp", "gcbc", "bc", "mtbc")},
+    ),
+    "state": Preset(
+        name="state", play_minutes=180, episode_minutes=3, demos_per_task=100, random_minutes=60,
+        steps={"lmp": 7500, "gcbc": 6000, "mtbc": 3000, "bc": 600},
+        save_every={"lmp": 1500, "gcbc": 1500, "mtbc": 1500, "bc": 300},
+        ablation_minutes=(30, 60), ablation_steps=3000, val_episodes_per_task=2, test_episodes_per_task=20,
+        perturbations=(0.0, 0.1, 0.2, 0.3, 0.4), perturbed_episodes_per_task=10,
+    ),
+    "pixels": Preset(
+        name="pixels", play_minutes=180, episode_minutes=3, demos_per_task=100, random_minutes=60,
+        steps={"lmp": 30000, "gcbc": 30000, "mtbc": 15000, "bc": 3000},
+        save_every={"lmp": 5000, "gcbc": 5000, "mtbc": 5000, "bc": 1000},
+        ablation_minutes=(30, 60), ablation_steps=15000, val_episodes_per_task=2, test_episodes_per_task=20,
+        perturbations=(0.0, 0.2, 0.4), perturbed_episodes_per_task=10, cameras=("static", "gripper"),
+        image_size=128, device="cuda", lanes=1, threads_per_lane=8,
+    ),
+}
+
+
+def get_preset(name: str) -> Preset:
+    if name not in PRESETS:
+        raise ValueError(f"unknown preset {name!r}; expected one of {sorted(PRESETS)}")
+    return PRESETS[name]

@@ -1,0 +1,217 @@
+"""`results/<preset>/`: README.md, summary.json and the figures, from the study's evaluations and analysis."""
+
+from __future__ import annotations
+
+import json
+import platform
+import re
+import subprocess
+from pathlib import Path
+
+from lerobot_lfp.envs.tasks import TASKS
+from lerobot_lfp.evaluation.stats import wilson_interval
+from lerobot_lfp.study import plots
+from lerobot_lfp.study.presets import PAPER
+
+POLICIES = ("lmp", "gcbc", "bc", "mtbc")
+
+
+def _step(checkpoint: str) -> int | None:
+    m = re.search(r"checkpoints/(\d+)/", checkpoint)
+    return int(m.group(1)) if m else None
+
+
+def _aggregate(results: list[dict], key: str) -> dict:
+    """Per-task success, average and pooled 95% interval over one or several (bc: one per task) evaluations."""
+    per_task, k, n = {}, 0, 0
+    for r in results:
+        if key not in r["test"]:
+            continue
+        for task, s in r["test"][key]["report"]["per_task"].items():
+            per_task[task] = s["success"]
+            k, n = k + s["successes"], n + s["episodes"]
+    if not per_task:
+        return {}
+    lo, hi = wilson_interval(k, n)
+    return {"per_task": per_task, "average": sum(per_task.values()) / len(per_task), "ci95": [lo, hi], "episodes": n}
+
+
+def summarize(evals: dict, analysis: dict, study, wall: float, command: str) -> dict:
+    p = study.p
+    policies = {}
+    for name in POLICIES:
+        results = evals[name]
+        keys = sorted({k for r in results for k in r["test"]}, key=float)
+        main = _aggregate(results, f"{0.0:.2f}")
+        policies[name] = {
+            "average": main["average"], "ci95": main["ci95"], "episodes": main["episodes"],
+            "per_task": main["per_task"],
+            "perturbation": {k: _aggregate(results, k)["average"] for k in keys},
+            "checkpoint_steps": sorted({_step(r["checkpoint"]) for r in results if _step(r["checkpoint"])}),
+            "validation": {r["name"]: r["validation"] for r in results if r["validation"]},
+        }
+    demo_minutes = analysis["coverage"]["curves"]["demos"]["total_minutes"]
+    ablation = {}
+    for r in evals["ablation"]:
+        minutes = float(r["name"].split("_")[1].removesuffix("min"))
+        ablation[f"{minutes:g}"] = {"average": _aggregate([r], f"{0.0:.2f}")["average"], "checkpoint_step":
+                                    _step(r["checkpoint"])}
+    lmp_retries = evals["lmp"][0]["test"][f"{0.0:.2f}"].get("retries")
+    cov = analysis["coverage"]["comparison"]
+    summary = {
+        "preset": p.name, "command": command, "wall_time_s": round(wall, 1), "preset_config": p.to_dict(),
+        "seeds": {"collection": p.seed, "training": p.seed, "test_cases": "seeds 0..n-1 of split 'test'",
+                  "validation_cases": "seeds 0..n-1 of split 'val'"},
+        "versions": versions(),
+        "policies": policies,
+        "ablation": {"play_minutes": ablation, "bc_demo_minutes": round(demo_minutes, 1),
+                     "bc_average": policies["bc"]["average"], "steps": p.ablation_steps},
+        "coverage": cov, "retries": lmp_retries,
+        "paper": PAPER,
+    }
+    summary["targets"] = targets(summary)
+    return summary
+
+
+def targets(s: dict) -> list[dict]:
+    pol = s["policies"]
+    lmp = pol["lmp"]["average"]
+    lmp04 = pol["lmp"]["perturbation"].get(f"{0.4:.2f}")
+    ratio = (s["coverage"].get("play_vs") or {}).get("demos")
+    small = s["ablation"]["play_minutes"].get("30")
+    out = [
+        {"target": "LMP >= 85.5% over the 18 tasks", "value": lmp, "met": lmp >= 0.855},
+        {"target": "LMP ahead of GCBC, BC and MTBC", "value": lmp,
+         "met": all(lmp > pol[n]["average"] for n in ("gcbc", "bc", "mtbc"))},
+        {"target": "LMP >= 78.8% with a 0.4 m perturbation", "value": lmp04,
+         "met": lmp04 is not None and lmp04 >= 0.788},
+        {"target": "play coverage >= 4x the demos'", "value": ratio, "met": ratio is not None and ratio >= 4},
+        {"target": "(ambition) LMP >= 90%", "value": lmp, "met": lmp >= 0.90},
+        {"target": "(ambition) LMP on 30 min of play >= BC", "value": None if small is None else small["average"],
+         "met": small is not None and small["average"] >= pol["bc"]["average"]},
+    ]
+    return out
+
+
+def versions() -> dict:
+    from importlib.metadata import version
+
+    out = {"python": platform.python_version()}
+    for pkg in ("lerobot", "torch", "mujoco", "gymnasium", "lerobot_policy_lfp"):
+        try:
+            out[pkg] = version(pkg)
+        except Exception:  # noqa: BLE001  (not installed: say so rather than fail the report)
+            out[pkg] = "not installed"
+    try:
+        out["git_commit"] = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                                           check=True, cwd=Path(__file__).parent).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        out["git_commit"] = "unknown"
+    return out
+
+
+def _pct(x: float | None) -> str:
+    return "n/a" if x is None else f"{100 * x:.1f}%"
+
+
+def figures(out: Path, s: dict, analysis: dict) -> dict[str, str]:
+    pol = s["policies"]
+    files = {"per_task": "success_per_task.png", "perturbation": "perturbation.png", "ablation": "ablation.png",
+             "latents": "latent_tsne.png", "coverage": "coverage.png"}
+    plots.per_task_bars(out / files["per_task"], {n: pol[n]["per_task"] for n in POLICIES}, list(TASKS))
+    plots.lines(out / files["perturbation"],
+                {n: ([float(k) for k in pol[n]["perturbation"]], [100 * v for v in pol[n]["perturbation"].values()])
+                 for n in POLICIES if len(pol[n]["perturbation"]) > 1},
+                "start perturbation (m)", "success (%)", "Robustness to perturbed starts")
+    abl = s["ablation"]["play_minutes"]
+    plots.lines(out / files["ablation"], {"lmp": ([float(m) for m in abl], [100 * v["average"] for v in abl.values()])},
+                "minutes of play", "success (%)", f"LMP against play budget ({s['ablation']['steps']} steps each)",
+                reference={f"BC, {s['ablation']['bc_demo_minutes']:g} min of demos": 100 * s["ablation"]["bc_average"]})
+    curves = analysis["coverage"]["curves"]
+    plots.lines(out / files["coverage"], {k: (c["minutes"], c["cells"]) for k, c in curves.items()},
+                "minutes of collection", "distinct interaction cells", "Coverage of the interaction space")
+    lat = analysis["latents"]
+    plots.latent_scatter(out / files["latents"], lat["xy"], lat["labels"])
+    return files
+
+
+def markdown(s: dict, files: dict[str, str]) -> str:
+    p, pol = s["preset_config"], s["policies"]
+    paper = s["paper"]["state"] if not p["cameras"] else s["paper"]["pixels"]
+    L = [f"# The study, preset `{s['preset']}`", "",
+         "Measured by one run of", "", "```", s["command"], "```", "",
+         f"Wall time: **{s['wall_time_s'] / 60:.1f} min** on this machine ({s['versions']['python']}, "
+         f"lerobot {s['versions']['lerobot']}, torch {s['versions']['torch']}, mujoco {s['versions']['mujoco']}, "
+         f"commit {s['versions']['git_commit']}). Seeds: collection and training {s['seeds']['collection']}; "
+         f"test cases {s['seeds']['test_cases']}; checkpoints chosen on {s['seeds']['validation_cases']} "
+         f"({p['val_episodes_per_task']} per task), never on the test cases.", "",
+         f"Data: {p['play_minutes']:g} min of play, {p['demos_per_task']} expert demos per task "
+         f"({s['ablation']['bc_demo_minutes']:g} min), {p['random_minutes']:g} min of random exploration. "
+         f"Observations: {'cameras ' + ', '.join(p['cameras']) if p['cameras'] else 'state only'}. "
+         f"Training steps: {p['steps']} (batch {p['batch_size']}).", "",
+         "## Success on the 18 tasks (Fig. 6a)", "",
+         f"{p['test_episodes_per_task']} seeded test cases per task; the average is over tasks, the interval is "
+         "Wilson's 95% on the pooled episodes.", "",
+         f"![per task]({files['per_task']})", "",
+         "| task | " + " | ".join(POLICIES) + " |", "|---|" + "---|" * len(POLICIES)]
+    for t in TASKS:
+        L.append(f"| {t} | " + " | ".join(_pct(pol[n]["per_task"].get(t)) for n in POLICIES) + " |")
+    L.append("| **average (ours)** | " + " | ".join(
+        f"**{_pct(pol[n]['average'])}** ({100 * pol[n]['ci95'][0]:.0f}-{100 * pol[n]['ci95'][1]:.0f}%)"
+        for n in POLICIES) + " |")
+    L.append("| average (paper) | " + " | ".join(_pct(paper.get(n)) for n in POLICIES) + " |")
+    L.append("")
+    L.append("Checkpoint steps chosen on validation: " + ", ".join(
+        f"{n} {pol[n]['checkpoint_steps'] if n == 'bc' else pol[n]['checkpoint_steps'][0]}" for n in POLICIES)
+        + " (bc: the set over its 18 policies).")
+    keys = sorted({k for n in POLICIES for k in pol[n]["perturbation"]}, key=float)
+    L += ["", "## Perturbed starts (Fig. 6b)", "", f"![perturbation]({files['perturbation']})", "",
+          f"{p['perturbed_episodes_per_task']} cases per task at each distance > 0.", "",
+          "| policy | " + " | ".join(f"{float(k):.1f} m" for k in keys) + " |", "|---|" + "---|" * len(keys)]
+    for n in POLICIES:
+        L.append(f"| {n} | " + " | ".join(_pct(pol[n]["perturbation"].get(k)) for k in keys) + " |")
+    pp = s["paper"]["perturbed_0.4m"]
+    L.append(f"\nThe paper at 0.4 m: lmp {_pct(pp['lmp'])}, gcbc {_pct(pp['gcbc'])}, bc {_pct(pp['bc'])}.")
+    abl = s["ablation"]
+    L += ["", "## Play budget (Fig. 8)", "", f"![ablation]({files['ablation']})", "",
+          f"LMP trained for {abl['steps']} steps on the first N minutes of play, {p['perturbed_episodes_per_task']} "
+          f"test cases per task; BC (dashed) uses {abl['bc_demo_minutes']:g} min of demos.", "",
+          "| minutes of play | LMP success |", "|---|---|"]
+    L += [f"| {m} | {_pct(v['average'])} |" for m, v in abl["play_minutes"].items()]
+    L.append(f"| BC on {abl['bc_demo_minutes']:g} min of demos | {_pct(abl['bc_average'])} |")
+    cov = s["coverage"]
+    L += ["", "## Coverage of the interaction space (Fig. 2c)", "", f"![coverage]({files['coverage']})", "",
+          "Distinct quantized object states (block position in 5 cm cells and upright/flat, door and drawer in "
+          "2 cm cells, three lights) visited against collection time.", "",
+          f"At {cov['at_minutes']:g} min: " + ", ".join(f"{k} {v} cells" for k, v in cov["cells"].items()) + ". "
+          "Play / demos: " + (f"**{cov['play_vs']['demos']:.2f}x**" if cov["play_vs"].get("demos") else "n/a")
+          + f" (paper {s['paper']['coverage_play_vs_demos']}x); play / random: "
+          + (f"**{cov['play_vs']['random']:.2f}x**" if cov["play_vs"].get("random") else "n/a")
+          + f" (paper {s['paper']['coverage_play_vs_random']}x)."]
+    L += ["", "## Latent plan space (Fig. 4)", "", f"![t-SNE]({files['latents']})", "",
+          "Plan-recognition means of random play windows (grey) and of task demos (coloured), embedded with t-SNE."]
+    r = s["retries"]
+    if r:
+        L += ["", "## Retrying", "",
+              f"Of {r['grasp_rollouts']} LMP test rollouts of grasping tasks, {r['retried']} closed the gripper "
+              f"more than once ({_pct(r['retry_rate'])}); {_pct(r['success_after_retry'])} of those succeeded, and "
+              f"{_pct(r['successes_needing_retry'])} of the successes came after a retry."]
+    L += ["", "## Targets", "", "| target | measured | met |", "|---|---|---|"]
+    for t in s["targets"]:
+        v = t["value"]
+        shown = "n/a" if v is None else (f"{v:.2f}x" if "coverage" in t["target"] else _pct(v))
+        L.append(f"| {t['target']} | {shown} | {'yes' if t['met'] else '**no**'} |")
+    L.append("")
+    return "\n".join(L)
+
+
+def write_report(study, evals: dict, analysis: dict, wall: float, command: str) -> dict:
+    out = study.out
+    out.mkdir(parents=True, exist_ok=True)
+    s = summarize(evals, analysis, study, wall, command)
+    files = figures(out, s, analysis)
+    notes = out / "NOTES.md"  # hand-written findings, kept across reruns and appended to the README
+    text = markdown(s, files) + (("\n" + notes.read_text()) if notes.exists() else "")
+    (out / "README.md").write_text(text)
+    (out / "summary.json").write_text(json.dumps(s, indent=2) + "\n")
+    return s

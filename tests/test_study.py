@@ -1,0 +1,103 @@
+"""`lerobot-lfp reproduce --preset smoke` end to end, and the study's own measurements."""
+
+import json
+import subprocess
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from lerobot_lfp.envs.scene import STATE_NAMES
+from lerobot_lfp.envs.tasks import TASKS
+from lerobot_lfp.study.coverage import cells, compare, coverage_curve
+from lerobot_lfp.study.presets import PRESETS, get_preset
+
+FIGURES = ("success_per_task.png", "perturbation.png", "ablation.png", "latent_tsne.png", "coverage.png")
+
+
+@pytest.fixture(scope="module")
+def smoke(tmp_path_factory, bin_dir, subprocess_env):
+    base = tmp_path_factory.mktemp("smoke")
+    cmd = [str(bin_dir / "lerobot-lfp"), "reproduce", "--preset", "smoke", "--out", str(base / "results"),
+           "--work", str(base / "work")]
+    r = subprocess.run(cmd, env=subprocess_env, capture_output=True, text=True, timeout=1500)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    return base, cmd, r
+
+
+def test_smoke_preset_writes_every_artefact(smoke):
+    base, _, _ = smoke
+    out = base / "results"
+    s = json.loads((out / "summary.json").read_text())
+    assert s["preset"] == "smoke" and s["wall_time_s"] > 0
+    assert set(s["policies"]) == {"lmp", "gcbc", "bc", "mtbc"}
+    for name, pol in s["policies"].items():
+        assert list(pol["per_task"]) == list(TASKS), name
+        assert all(0 <= v <= 1 for v in pol["per_task"].values())
+        assert pol["average"] == pytest.approx(np.mean(list(pol["per_task"].values())))
+        assert 0 <= pol["ci95"][0] <= pol["average"] <= pol["ci95"][1] <= 1
+        assert "0.00" in pol["perturbation"]
+    for name in ("lmp", "gcbc", "bc"):
+        assert list(s["policies"][name]["perturbation"]) == ["0.00", "0.40"]
+    assert set(s["ablation"]["play_minutes"]) == {"1", "2"}
+    cov = s["coverage"]
+    assert set(cov["cells"]) == {"play", "demos", "random"} and all(v > 0 for v in cov["cells"].values())
+    assert s["retries"]["grasp_rollouts"] == sum(t in s["policies"]["lmp"]["per_task"] for t in
+                                                 ("grasp_lift", "grasp_upright", "grasp_flat", "put_in_shelf",
+                                                  "pull_out_of_shelf", "rotate_left", "rotate_right"))
+    assert {t["target"] for t in s["targets"]} >= {"LMP >= 85.5% over the 18 tasks", "play coverage >= 4x the demos'"}
+    assert s["versions"]["lerobot"].startswith("0.4")
+    for f in FIGURES:
+        with Image.open(out / f) as im:
+            assert im.size[0] > 300 and im.size[1] > 200, f
+    readme = (out / "README.md").read_text()
+    for section in ("Success on the 18 tasks", "Perturbed starts", "Play budget", "Coverage", "Latent plan space",
+                    "Retrying", "Targets", "lerobot-lfp reproduce --preset smoke"):
+        assert section in readme, section
+    for f in FIGURES:
+        assert f"({f})" in readme
+    # Checkpoints were chosen on validation cases only, and every bc policy was trained for its own task.
+    ev = json.loads((base / "work" / "eval" / "lmp.json").read_text())[0]
+    assert ev["validation"] and all("val_success" in v for v in ev["validation"])
+    bc = json.loads((base / "work" / "eval" / "bc.json").read_text())
+    assert [list(r["test"]["0.00"]["report"]["per_task"]) for r in bc] == [[t] for t in TASKS]
+    cfg = json.loads((base / "work" / "train" / "bc_open_drawer" / "checkpoints" / "last" / "pretrained_model"
+                      / "config.json").read_text())
+    assert cfg["task"] == "open_drawer"
+
+
+def test_rerunning_a_finished_study_reuses_its_work(smoke, subprocess_env):
+    base, cmd, _ = smoke
+    before = json.loads((base / "results" / "summary.json").read_text())
+    r = subprocess.run(cmd, env=subprocess_env, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "[reproduce] start" not in r.stdout
+    after = json.loads((base / "results" / "summary.json").read_text())
+    assert after["policies"] == before["policies"] and after["wall_time_s"] >= before["wall_time_s"]
+
+
+def test_unknown_preset_is_refused():
+    with pytest.raises(ValueError, match="unknown preset 'big'"):
+        get_preset("big")
+    assert set(PRESETS) == {"smoke", "state", "pixels"}
+
+
+def _states(n: int) -> np.ndarray:
+    s = np.zeros((n, len(STATE_NAMES)), dtype=np.float32)
+    s[:, STATE_NAMES.index("block_qw")] = 1
+    return s
+
+
+def test_coverage_counts_distinct_cells_in_collection_order():
+    s = _states(300)
+    s[100:, STATE_NAMES.index("door")] = 0.1  # a new cell after 100 frames
+    s[200:, STATE_NAMES.index("block_x")] = 0.3  # and another after 200
+    c = cells(s)
+    assert len(np.unique(c, axis=0)) == 3
+    curve = coverage_curve(s, fps=30, points=3)
+    assert curve["cells"] == [1, 2, 3] and curve["total_minutes"] == pytest.approx(300 / 30 / 60)
+    still = coverage_curve(_states(600), fps=30, points=3)
+    cmp = compare({"play": curve, "demos": still})
+    assert cmp["cells"] == {"play": 3, "demos": 1} and cmp["play_vs"]["demos"] == 3
+    with pytest.raises(ValueError, match=r"\(T, 30\)"):
+        cells(np.zeros((5, 7)))
