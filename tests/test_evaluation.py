@@ -140,7 +140,7 @@ def test_lerobot_lfp_eval_writes_per_task_success_with_intervals(zero_ckpt, tmp_
     out = tmp_path / "eval"
     cmd = [str(bin_dir / "lerobot-lfp"), "eval", f"--policy.path={zero_ckpt}", "--env.type=playground",
            "--env.task=all", "--env.cameras=[]", "--env.episode_length=40", "--eval.n_episodes=1",
-           "--eval.batch_size=1", f"--output_dir={out}"]
+           "--eval.batch_size=1", f"--output_dir={out}", f"--rerun={tmp_path / 'eval.rrd'}"]
     r = subprocess.run(cmd, env=subprocess_env, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     info = json.loads((out / "eval_info.json").read_text())
@@ -156,6 +156,14 @@ def test_lerobot_lfp_eval_writes_per_task_success_with_intervals(zero_ckpt, tmp_
     assert len(info["per_task"]) == 18 and info["per_task"][0]["metrics"]["seeds"] == [1000]
     assert "average (18 tasks)" in (out / "eval_tasks.md").read_text()
     assert len(list((out / "videos").rglob("*.mp4"))) == 18
+    # --rerun: the first episode of every task, in a file rerun's own reader loads.
+    import rerun.dataframe as rdf
+
+    rec = rdf.load_recording(str(tmp_path / "eval.rrd"))
+    ends = rec.view(index="frame", contents="events/episode").select().read_all().to_pydict()
+    texts = [t[0] for t in ends["/events/episode:TextLog:text"]]
+    assert sum("starts" in t for t in texts) == 18 and sum("ends after 40 steps" in t for t in texts) == 18
+    assert any(t.endswith("task put_in_shelf") for t in texts)
 
 
 def test_eval_bad_inputs_give_clear_errors(state_root, camera_root, tmp_path, bin_dir, subprocess_env):
@@ -218,11 +226,16 @@ def test_wilson_interval_and_report():
 
 
 def test_retry_counting():
-    grip = np.zeros((10, 8))
-    grip[2:4, 7] = 1  # one closing
+    grip = np.zeros((40, 8))
+    grip[2:10, 7] = 1  # one closing, held
     assert attempts(grip) == 1
-    grip[6:8, 7] = 1  # a second one
+    grip[14, 7] = 1  # a one-step flicker is not an attempt
+    grip[20:22, 7] = 0.4  # nor a command below 0.5
+    assert attempts(grip) == 1
+    grip[25:35, 7] = 1  # a second closing
+    assert attempts(grip) == 2
+    grip[29, 7] = 0  # a flicker open inside it does not split it
     assert attempts(grip) == 2
     assert set(GRASP_TASKS) <= set(TASKS)
-    s = retry_summary([("grasp_lift", grip, True), ("grasp_lift", grip[:5], False), ("open_drawer", grip, True)])
+    s = retry_summary([("grasp_lift", grip, True), ("grasp_lift", grip[:12], False), ("open_drawer", grip, True)])
     assert s["grasp_rollouts"] == 2 and s["retried"] == 1 and s["success_after_retry"] == 1.0

@@ -4,6 +4,7 @@ Stock `lerobot-eval --env.type=playground --env.task=all` works too (episode i r
 TASKS[(seed+i) % 18]) but reports one pooled rate. This entry point parses the same `EvalPipelineConfig`,
 evaluates `--eval.n_episodes` seeded cases *per task* (bc: only its own task) through LeRobot's `eval_policy`,
 and writes `eval_info.json` (LeRobot's schema plus `report`) and `eval_tasks.md` into `--output_dir`.
+`--rerun=FILE.rrd` (ours, not lerobot-eval's) also records the first episode of each task for rerun.
 """
 
 from __future__ import annotations
@@ -24,7 +25,17 @@ def _policy_path_arg(argv: list[str]) -> str | None:
     return None
 
 
-def run(cfg) -> dict:
+def _pop_rerun_arg(argv: list[str]) -> tuple[list[str], str | None]:
+    rest, path = [], None
+    for a in argv:
+        if a.startswith("--rerun="):
+            path = a.split("=", 1)[1]
+        else:
+            rest.append(a)
+    return rest, path
+
+
+def run(cfg, rerun_path: str | None = None) -> dict:
     """Evaluate `cfg` (a lerobot EvalPipelineConfig) and write the results into its output_dir."""
     from lerobot_lfp.evaluation.runner import evaluate, load_policy, tasks_for
     from lerobot_lfp.evaluation.stats import report_markdown
@@ -33,9 +44,20 @@ def run(cfg) -> dict:
     tasks = tasks_for(loaded.config, cfg.env.task or "all")
     out = Path(cfg.output_dir)
     out.mkdir(parents=True, exist_ok=True)
-    result = evaluate(loaded, cfg.env, tasks, cfg.eval.n_episodes, seed=cfg.seed or 0,
-                      batch_size=cfg.eval.batch_size, videos_dir=out / "videos", videos_per_task=VIDEOS_PER_TASK,
-                      progress=True)
+    rec = recorder = None
+    if rerun_path:
+        from lerobot_lfp.viz.rerun_sinks import close_recording, open_recording
+        from lerobot_lfp.viz.rollout_recorder import RolloutRecorder
+
+        rec = open_recording("lerobot_lfp_eval", save=rerun_path)
+        recorder = RolloutRecorder(rec)
+    try:
+        result = evaluate(loaded, cfg.env, tasks, cfg.eval.n_episodes, seed=cfg.seed or 0,
+                          batch_size=cfg.eval.batch_size, videos_dir=out / "videos",
+                          videos_per_task=VIDEOS_PER_TASK, progress=True, recorder=recorder)
+    finally:
+        if rec is not None:
+            close_recording(rec)
     (out / "eval_info.json").write_text(json.dumps(result, indent=2) + "\n")
     title = (f"{loaded.config.type} on {cfg.env.split} cases, perturbation {cfg.env.perturbation} m "
              f"(seeds {cfg.seed}..{(cfg.seed or 0) + cfg.eval.n_episodes - 1} per task)")
@@ -54,14 +76,16 @@ def main(argv: list[str] | None = None) -> int:
     import lerobot_lfp
     from lerobot_lfp.evaluation.runner import check_policy_path
 
-    args = sys.argv[1:] if argv is None else argv
+    args, rerun_path = _pop_rerun_arg(sys.argv[1:] if argv is None else argv)
+    if rerun_path is not None and not rerun_path.endswith(".rrd"):
+        raise ValueError(f"--rerun={rerun_path}: the recording file must end in .rrd")
     path = _policy_path_arg(args)
     if path is None:
         raise ValueError("--policy.path=<checkpoint dir or Hub id> is required")
     check_policy_path(path)
     lerobot_lfp.register()
     def entry(cfg):
-        return run(cfg)
+        return run(cfg, rerun_path)
 
     entry.__annotations__ = {"cfg": EvalPipelineConfig}  # parser.wrap reads the config class from here
     saved = sys.argv

@@ -92,10 +92,11 @@ def tasks_for(policy_cfg, task: str) -> list[str]:
     return list(TASKS) if task == "all" else [check_task_name(task)]
 
 
-def make_task_env(env_cfg, task: str, n_envs: int, action_log: dict | None = None):
+def make_task_env(env_cfg, task: str, n_envs: int, action_log: dict | None = None, recorder=None, policy=None):
     """A SyncVectorEnv of `n_envs` copies of one task's env (same-step autoreset, as lerobot's make_env).
 
-    With `action_log`, each seeded episode's commanded actions and success land in it, keyed by seed.
+    With `action_log`, each seeded episode's commanded actions and success land in it, keyed by seed. With a
+    `recorder` (a `lerobot_lfp.viz.rollout_recorder.RolloutRecorder`), env 0's first episode is recorded.
     """
     import gymnasium as gym
 
@@ -104,11 +105,17 @@ def make_task_env(env_cfg, task: str, n_envs: int, action_log: dict | None = Non
 
     register_gym_envs()
 
-    def make_one():
+    def make_one(i: int):
         env = gym.make(gym_id(task), disable_env_checker=True, **env_cfg.gym_kwargs)
-        return env if action_log is None else ActionLog(env, action_log)
+        if action_log is not None:
+            env = ActionLog(env, action_log)
+        if recorder is not None and i == 0:
+            from lerobot_lfp.evaluation.rerun_log import RerunLog
 
-    return gym.vector.SyncVectorEnv([make_one for _ in range(n_envs)],
+            env = RerunLog(env, recorder, policy)
+        return env
+
+    return gym.vector.SyncVectorEnv([lambda i=i: make_one(i) for i in range(n_envs)],
                                     autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
 
 
@@ -126,25 +133,28 @@ def check_env_matches_policy(policy_cfg, env_cfg) -> None:
 
 def evaluate(loaded: LoadedPolicy, env_cfg, tasks: list[str], episodes_per_task: int, *, seed: int = 0,
              batch_size: int = 10, videos_dir: Path | None = None, videos_per_task: int = 0,
-             record_actions: bool = False, progress: bool = False) -> dict:
+             record_actions: bool = False, progress: bool = False, recorder=None) -> dict:
     """Run `episodes_per_task` seeded cases (seeds seed..seed+n-1) of each task; LeRobot's eval_info schema + report.
 
     Returns {"per_task": [...], "per_group": {...}, "overall": {...}} as lerobot-eval writes it, plus "report"
-    (per-task success with 95% intervals and the average) and, with `record_actions`, "retries".
+    (per-task success with 95% intervals and the average) and, with `record_actions`, "retries". With a
+    `recorder`, the first episode of each task is recorded for rerun.
     """
     import torch
     from lerobot.envs.factory import make_env_pre_post_processors
     from lerobot.scripts.lerobot_eval import eval_policy
+    from lerobot.utils.random_utils import set_seed
 
     if episodes_per_task < 1:
         raise ValueError(f"episodes_per_task must be >= 1, got {episodes_per_task}")
     check_env_matches_policy(loaded.config, env_cfg)
+    set_seed(seed)  # the policy samples its actions (and lmp its plans): the same call gives the same numbers
     env_pre, env_post = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=loaded.config)
     start = time.time()
     per_task, successes, rollouts = [], {}, []
     for task_id, task in enumerate(tasks):
         log: dict | None = {} if record_actions else None
-        env = make_task_env(env_cfg, task, min(batch_size, episodes_per_task), log)
+        env = make_task_env(env_cfg, task, min(batch_size, episodes_per_task), log, recorder, loaded.policy)
         try:
             with torch.no_grad():
                 info = eval_policy(env, loaded.policy, env_pre, env_post, loaded.preprocessor, loaded.postprocessor,

@@ -29,9 +29,12 @@ def analyse(study) -> dict:
     lmp = json.loads(study.eval_out("lmp").read_text())[0]
     loaded = load_policy(lmp["checkpoint"])
     cfg = loaded.config
-    play = _windows(study, "play", cfg.kappa_low, cfg.kappa_high)
-    demos = _windows(study, "demos", cfg.kappa_low, cfg.kappa_high)
-    tsne = latent_map(loaded, play, demos, study.p.tsne_windows, study.p.tsne_demos_per_task, study.p.seed)
+    if cfg.camera_keys:  # latents.py encodes state windows; camera windows would need the decoded videos too
+        tsne = {"skipped": f"the latent map encodes state-only windows; this lmp also sees {cfg.camera_keys}"}
+    else:
+        play = _windows(study, "play", cfg.kappa_low, cfg.kappa_high)
+        demos = _windows(study, "demos", cfg.kappa_low, cfg.kappa_high)
+        tsne = latent_map(loaded, play, demos, study.p.tsne_windows, study.p.tsne_demos_per_task, study.p.seed)
     tsne["checkpoint"] = lmp["checkpoint"]
     out = {"coverage": {"curves": curves, "comparison": compare(curves)}, "latents": tsne}
     path.write_text(json.dumps(out) + "\n")

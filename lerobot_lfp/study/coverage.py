@@ -39,7 +39,7 @@ def coverage_curve(states: np.ndarray, fps: float, points: int = 50) -> dict:
     t_end = len(c) / fps / 60
     minutes = np.linspace(t_end / points, t_end, points)
     counts = np.searchsorted(first_seen, minutes * 60 * fps, side="right")
-    return {"minutes": minutes.round(3).tolist(), "cells": counts.astype(int).tolist(), "total_minutes": t_end,
+    return {"minutes": minutes.tolist(), "cells": counts.astype(int).tolist(), "total_minutes": t_end,
             "total_cells": int(len(first_seen))}
 
 

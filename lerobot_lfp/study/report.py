@@ -56,6 +56,7 @@ def summarize(evals: dict, analysis: dict, study, wall: float, command: str) -> 
         minutes = float(r["name"].split("_")[1].removesuffix("min"))
         ablation[f"{minutes:g}"] = {"average": _aggregate([r], f"{0.0:.2f}")["average"], "checkpoint_step":
                                     _step(r["checkpoint"])}
+    ablation = dict(sorted(ablation.items(), key=lambda kv: float(kv[0])))
     lmp_retries = evals["lmp"][0]["test"][f"{0.0:.2f}"].get("retries")
     cov = analysis["coverage"]["comparison"]
     summary = {
@@ -66,7 +67,7 @@ def summarize(evals: dict, analysis: dict, study, wall: float, command: str) -> 
         "policies": policies,
         "ablation": {"play_minutes": ablation, "bc_demo_minutes": round(demo_minutes, 1),
                      "bc_average": policies["bc"]["average"], "steps": p.ablation_steps},
-        "coverage": cov, "retries": lmp_retries,
+        "coverage": cov, "retries": lmp_retries, "latents_skipped": analysis["latents"].get("skipped"),
         "paper": PAPER,
     }
     summary["targets"] = targets(summary)
@@ -131,7 +132,10 @@ def figures(out: Path, s: dict, analysis: dict) -> dict[str, str]:
     plots.lines(out / files["coverage"], {k: (c["minutes"], c["cells"]) for k, c in curves.items()},
                 "minutes of collection", "distinct interaction cells", "Coverage of the interaction space")
     lat = analysis["latents"]
-    plots.latent_scatter(out / files["latents"], lat["xy"], lat["labels"])
+    if "xy" in lat:
+        plots.latent_scatter(out / files["latents"], lat["xy"], lat["labels"])
+    else:
+        del files["latents"]
     return files
 
 
@@ -188,8 +192,12 @@ def markdown(s: dict, files: dict[str, str]) -> str:
           + f" (paper {s['paper']['coverage_play_vs_demos']}x); play / random: "
           + (f"**{cov['play_vs']['random']:.2f}x**" if cov["play_vs"].get("random") else "n/a")
           + f" (paper {s['paper']['coverage_play_vs_random']}x)."]
-    L += ["", "## Latent plan space (Fig. 4)", "", f"![t-SNE]({files['latents']})", "",
-          "Plan-recognition means of random play windows (grey) and of task demos (coloured), embedded with t-SNE."]
+    L += ["", "## Latent plan space (Fig. 4)", ""]
+    if "latents" in files:
+        L += [f"![t-SNE]({files['latents']})", "", "Plan-recognition means of random play windows (grey) and of "
+              "task demos (coloured), embedded with t-SNE."]
+    else:
+        L.append(f"Not drawn: {s['latents_skipped']}.")
     r = s["retries"]
     if r:
         L += ["", "## Retrying", "",
