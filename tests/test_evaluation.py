@@ -214,6 +214,17 @@ def test_envs_made_by_lerobot_pass_the_task_name_to_policies():
     vec.close()
 
 
+def test_checkpoint_paths_and_hub_ids(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "outputs").mkdir()
+    with pytest.raises(FileNotFoundError, match="'outputs/missing' does not exist"):
+        check_policy_path("outputs/missing")  # a relative run folder, not a Hub repo
+    assert check_policy_path("user/lmp_state") == "user/lmp_state"  # left to the Hub
+    (tmp_path / "outputs" / "empty").mkdir()
+    with pytest.raises(FileNotFoundError, match="no config.json"):
+        check_policy_path("outputs/empty")
+
+
 def test_wilson_interval_and_report():
     lo, hi = wilson_interval(0, 10)
     assert lo == pytest.approx(0, abs=1e-12) and hi == pytest.approx(0.2775, abs=1e-3)

@@ -37,9 +37,13 @@ class LoadedPolicy:
 
 
 def check_policy_path(path: str | Path) -> str:
-    """A local checkpoint directory must hold config.json; anything else is treated as a Hub id."""
+    """A local checkpoint directory must hold config.json; a USER/NAME that is not a local path is a Hub id.
+
+    `outputs/run` that does not exist is still local (its first folder does): a missing run, not a Hub repo.
+    """
     p = Path(path)
-    looks_local = p.is_absolute() or str(path).startswith(".") or p.exists() or str(path).count("/") != 1
+    looks_local = (p.is_absolute() or str(path).startswith(".") or p.exists() or str(path).count("/") != 1
+                   or Path(p.parts[0]).is_dir())
     if looks_local:
         if not p.is_dir():
             raise FileNotFoundError(f"policy checkpoint {str(path)!r} does not exist; expected a directory with "
@@ -51,14 +55,23 @@ def check_policy_path(path: str | Path) -> str:
 
 def policy_cameras(policy_cfg) -> tuple[list[str], int]:
     """The env cameras a policy was trained with (names without `observation.images.`) and their size."""
+    from lerobot_lfp.envs.playground_env import CAMERAS
+
     keys = list(getattr(policy_cfg, "camera_keys", []))
     cameras = [k.rsplit(".", 1)[-1] for k in keys]
+    unknown = [c for c in cameras if c not in CAMERAS]
+    if unknown:
+        raise ValueError(f"the policy reads cameras {unknown} that the playground does not have ({list(CAMERAS)})")
     size = policy_cfg.input_features[keys[0]].shape[-1] if keys else 128
     return cameras, int(size)
 
 
-def load_policy(path: str | Path, device: str = "cpu", policy_cfg=None) -> LoadedPolicy:
-    """Load a checkpoint (local dir or Hub id) the way lerobot-eval does; `policy_cfg`: its config with overrides."""
+def load_policy(path: str | Path, device: str | None = None, policy_cfg=None) -> LoadedPolicy:
+    """Load a checkpoint (local dir or Hub id) the way lerobot-eval does; `policy_cfg`: its config with overrides.
+
+    `device` None keeps the checkpoint's device, or the CPU where it was trained on a GPU that is not here.
+    """
+    import torch
     from lerobot.configs.policies import PreTrainedConfig
     from lerobot.policies.factory import make_policy, make_pre_post_processors
 
@@ -69,6 +82,8 @@ def load_policy(path: str | Path, device: str = "cpu", policy_cfg=None) -> Loade
     path = check_policy_path(path)
     cfg = PreTrainedConfig.from_pretrained(path) if policy_cfg is None else policy_cfg
     cfg.pretrained_path = path
+    if device is None:
+        device = "cpu" if str(cfg.device).startswith("cuda") and not torch.cuda.is_available() else str(cfg.device)
     cfg.device = device
     cameras, size = policy_cameras(cfg)
     policy = make_policy(cfg, env_cfg=PlaygroundEnvConfig(cameras=cameras, image_size=size))

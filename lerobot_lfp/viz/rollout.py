@@ -14,8 +14,6 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_lfp.envs.playground_env import CAMERAS
-
 
 @dataclass
 class RolloutSummary:
@@ -25,47 +23,6 @@ class RolloutSummary:
     success: bool
     replans: int
     save: Path | None
-
-
-def load_policy(path: str, device: str | None = None):
-    """(policy, preprocessor, postprocessor) from a checkpoint folder or Hub id, as lerobot-eval loads them."""
-    import lerobot_lfp
-
-    lerobot_lfp.register()
-    import torch
-    from lerobot.configs.policies import PreTrainedConfig
-    from lerobot.policies.factory import get_policy_class, make_pre_post_processors
-
-    local = Path(path)
-    if local.exists() and not (local / "config.json").exists():
-        raise FileNotFoundError(f"--policy.path {path} has no config.json; expected a checkpoint's pretrained_model "
-                                "folder (outputs/<run>/checkpoints/<step>/pretrained_model) or a Hub id")
-    cfg = PreTrainedConfig.from_pretrained(path)
-    cfg.pretrained_path = path
-    if device is not None:
-        cfg.device = device
-    elif str(cfg.device).startswith("cuda") and not torch.cuda.is_available():
-        cfg.device = "cpu"
-    policy = get_policy_class(cfg.type).from_pretrained(path, config=cfg)
-    policy.to(cfg.device).eval()
-    pre, post = make_pre_post_processors(cfg, pretrained_path=path,
-                                         preprocessor_overrides={"device_processor": {"device": str(cfg.device)}})
-    return policy, pre, post
-
-
-def policy_cameras(config) -> tuple[tuple[str, ...], int]:
-    """The env cameras and image size a policy reads (its VISUAL input features)."""
-    from lerobot.configs.types import FeatureType
-    from lerobot.utils.constants import OBS_IMAGES
-
-    keys = config.camera_keys if hasattr(config, "camera_keys") else sorted(
-        k for k, ft in config.input_features.items() if ft.type is FeatureType.VISUAL)
-    cameras = tuple(k.removeprefix(f"{OBS_IMAGES}.") for k in keys)
-    unknown = [c for c in cameras if c not in CAMERAS]
-    if unknown:
-        raise ValueError(f"the policy reads cameras {unknown} that the playground does not have ({list(CAMERAS)})")
-    size = int(config.input_features[keys[0]].shape[-1]) if keys else 0
-    return cameras, size
 
 
 class HumanView:
@@ -111,13 +68,15 @@ def record_rollout(policy_path: str, task: str, rec, seed: int = 0, perturbation
     from lerobot.utils.random_utils import set_seed
 
     from lerobot_lfp.envs.playground_env import PlaygroundEnv, check_env_task
+    from lerobot_lfp.evaluation.runner import load_policy, policy_cameras
     from lerobot_lfp.viz.rollout_recorder import RolloutRecorder
 
     if check_env_task(task) == "play":
         raise ValueError("task 'play' has no goal to reach; pick one of the 18 tasks or 'all'")
     if max_steps < 1:
         raise ValueError(f"--max-steps must be >= 1, got {max_steps}")
-    policy, pre, post = load_policy(policy_path, device)
+    loaded = load_policy(policy_path, device)
+    policy, pre, post = loaded.policy, loaded.preprocessor, loaded.postprocessor
     cameras, size = policy_cameras(policy.config)
     env = gym.vector.SyncVectorEnv([lambda: PlaygroundEnv(task=task, cameras=cameras, image_size=size or 128,
                                                           max_episode_steps=max_steps, perturbation=perturbation,
