@@ -6,16 +6,67 @@ entry point runs LeRobot's own `lerobot_train.main` (logging, checkpoints, `--re
 accelerate) and only swaps the dataset it builds for `InMemoryWindows`: the play streams held in contiguous
 tensors, cameras decoded once into a uint8 memory map, and kappa and the window start drawn uniformly per item.
 The swap is a patch of `lerobot.scripts.lerobot_train.make_dataset` scoped to this call.
+
+Validation while training, as calvin_agent reports it: `--lfp.holdout=F` (default 0.05) of the episodes
+(every round(1/F)-th, none when fewer than 1/F episodes) are kept out of training, and every `--lfp.val_freq`
+optimizer steps (default 500) the policy's loss on a fixed set of their windows is logged and appended to
+`<output_dir>/validation.jsonl`: the action loss, for lmp under both the recognition's and the proposal's
+plan, and the gripper's accuracy. These two flags are this command's own; the rest go to lerobot-train.
 """
 
 from __future__ import annotations
 
+import json
+import logging
 import sys
+from dataclasses import dataclass
+from pathlib import Path
 from unittest import mock
 
 import torch
 
 FAST_PATH_POLICIES = ("lmp", "gcbc", "bc", "mtbc")
+VALIDATION_WINDOWS = 512
+
+
+@dataclass
+class HoldoutOptions:
+    holdout: float = 0.05
+    val_freq: int = 500
+
+
+def split_lfp_args(argv: list[str]) -> tuple[HoldoutOptions, list[str]]:
+    """Take `--lfp.holdout=F` and `--lfp.val_freq=N` out of lerobot-train's arguments."""
+    opts, rest = HoldoutOptions(), []
+    for arg in argv:
+        if not arg.startswith("--lfp."):
+            rest.append(arg)
+            continue
+        name, _, value = arg[len("--lfp."):].partition("=")
+        try:
+            if name == "holdout":
+                opts.holdout = float(value)
+            elif name == "val_freq":
+                opts.val_freq = int(value)
+            else:
+                raise ValueError(f"unknown option {arg!r}; lerobot-lfp train takes --lfp.holdout and --lfp.val_freq")
+        except ValueError as e:
+            if "unknown option" in str(e):
+                raise
+            raise ValueError(f"{arg!r}: expected a number after '='") from e
+    if not 0.0 <= opts.holdout <= 0.5:
+        raise ValueError(f"--lfp.holdout={opts.holdout}: expected a share of the episodes in [0, 0.5]")
+    if opts.val_freq < 0:
+        raise ValueError(f"--lfp.val_freq={opts.val_freq}: expected >= 0 (0 turns validation off)")
+    return opts, rest
+
+
+def holdout_episodes(episodes: list[int], share: float) -> list[int]:
+    """Every round(1/share)-th episode; none when there are fewer than that many."""
+    if share <= 0:
+        return []
+    every = max(2, round(1 / share))
+    return [e for i, e in enumerate(episodes) if i % every == every - 1]
 
 
 class FreshWindows(torch.utils.data.Dataset):
@@ -49,8 +100,11 @@ class FreshWindows(torch.utils.data.Dataset):
         return self.windows[i % len(self.windows)]
 
 
-def make_window_dataset(cfg) -> FreshWindows:
-    """Replacement for `lerobot.datasets.factory.make_dataset` (same argument: the TrainPipelineConfig)."""
+def make_window_dataset(cfg, holdout: float = 0.0, held_out: dict | None = None) -> FreshWindows:
+    """Replacement for `lerobot.datasets.factory.make_dataset` (same argument: the TrainPipelineConfig).
+
+    With `holdout` > 0, the held-out episodes' windows land in `held_out["windows"]` (with the metadata).
+    """
     from lerobot.configs.types import FeatureType
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
     from lerobot.datasets.utils import dataset_to_policy_features
@@ -63,22 +117,99 @@ def make_window_dataset(cfg) -> FreshWindows:
     meta = LeRobotDatasetMetadata(cfg.dataset.repo_id, root=cfg.dataset.root, revision=cfg.dataset.revision)
     cameras = [k for k, ft in dataset_to_policy_features(meta.features).items() if ft.type is FeatureType.VISUAL]
     image_keys = cameras if cfg.policy.image_keys is None else list(cfg.policy.image_keys)
-    windows = InMemoryWindows.from_lerobot(cfg.dataset.repo_id, meta.root, image_keys=image_keys,
-                                           video_backend=cfg.dataset.video_backend if cameras else "pyav",
-                                           kappa_low=cfg.policy.kappa_low, kappa_high=cfg.policy.kappa_high,
-                                           episodes=cfg.dataset.episodes, seed=cfg.seed or 0)
-    return FreshWindows(windows, meta, cfg.dataset.episodes)
+    all_episodes = list(cfg.dataset.episodes) if cfg.dataset.episodes is not None else list(range(meta.total_episodes))
+    val_episodes = holdout_episodes(all_episodes, holdout)
+    train_episodes = [e for e in all_episodes if e not in set(val_episodes)]
+
+    def windows_of(episodes, seed):
+        return InMemoryWindows.from_lerobot(cfg.dataset.repo_id, meta.root, image_keys=image_keys,
+                                            video_backend=cfg.dataset.video_backend if cameras else "pyav",
+                                            kappa_low=cfg.policy.kappa_low, kappa_high=cfg.policy.kappa_high,
+                                            episodes=episodes, seed=seed, window_frames=cfg.policy.window_frames)
+
+    selected = None if cfg.dataset.episodes is None and not val_episodes else train_episodes
+    windows = windows_of(selected, cfg.seed or 0)
+    if held_out is not None and val_episodes:
+        held_out.update(windows=windows_of(val_episodes, 12345), meta=meta, episodes=val_episodes)
+        logging.info("validation: %d held-out episodes %s", len(val_episodes), val_episodes)
+    return FreshWindows(windows, meta, selected)
+
+
+class Validator:
+    """Every `every` optimizer steps: the policy's losses on a fixed batch of held-out windows, logged."""
+
+    def __init__(self, held_out: dict, every: int, output_dir: Path | None) -> None:
+        self.held_out, self.every, self.output_dir = held_out, every, output_dir
+        self.step = 0
+        self._batch = None
+
+    def __call__(self, policy) -> dict | None:
+        self.step += 1
+        if not self.every or "windows" not in self.held_out or self.step % self.every:
+            return None
+        metrics = {"step": self.step, **validation_metrics(policy, self._prepared(policy))}
+        logging.info("validation " + " ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
+                                              for k, v in metrics.items()))
+        if self.output_dir is not None:
+            Path(self.output_dir).mkdir(parents=True, exist_ok=True)
+            with open(Path(self.output_dir) / "validation.jsonl", "a") as f:
+                f.write(json.dumps(metrics) + "\n")
+        return metrics
+
+    def _prepared(self, policy) -> dict:
+        if self._batch is None:
+            from lerobot.policies.factory import make_pre_post_processors
+
+            windows = self.held_out["windows"]
+            pre, _ = make_pre_post_processors(policy.config, dataset_stats=self.held_out["meta"].stats)
+            self._batch = pre(windows.get_batch(range(min(VALIDATION_WINDOWS, len(windows)))))
+        return self._batch
+
+
+@torch.no_grad()
+def validation_metrics(policy, batch: dict) -> dict:
+    """Action loss (recognition plan and, for lmp, proposal plan), KL and gripper accuracy on `batch`."""
+    was_training = policy.training
+    policy.eval()
+    try:
+        out = policy.window_outputs(batch, plan="recognition")
+        metrics = {"val_action_loss": float(out["action_loss"].mean())}
+        if out["kl"] is not None:
+            metrics["val_kl"] = float(out["kl"].mean())
+            metrics["val_action_loss_proposal"] = float(policy.window_outputs(batch, plan="proposal")
+                                                        ["action_loss"].mean())
+        if out["gripper_accuracy"] is not None:
+            metrics["val_gripper_accuracy"] = float(out["gripper_accuracy"].mean())
+    finally:
+        policy.train(was_training)
+    return metrics
 
 
 def main(argv: list[str] | None = None) -> None:
     """Run lerobot-train's main with `argv` (default: this process's arguments after `train`)."""
     from lerobot.scripts import lerobot_train
 
-    args = sys.argv[1:] if argv is None else argv
+    opts, args = split_lfp_args(sys.argv[1:] if argv is None else argv)
+    held_out: dict = {}
+    state: dict = {}
+    original_update = lerobot_train.update_policy
+
+    def make_dataset(cfg):
+        state["validator"] = Validator(held_out, opts.val_freq, cfg.output_dir)
+        return make_window_dataset(cfg, opts.holdout, held_out)
+
+    def update_policy(train_metrics, policy, batch, optimizer, grad_clip_norm, accelerator, *rest, **kwargs):
+        out = original_update(train_metrics, policy, batch, optimizer, grad_clip_norm, accelerator, *rest, **kwargs)
+        if accelerator is None or accelerator.is_main_process:
+            unwrapped = policy if accelerator is None else accelerator.unwrap_model(policy, keep_fp32_wrapper=True)
+            state["validator"](unwrapped)
+        return out
+
     saved = sys.argv
     sys.argv = ["lerobot-train", *args]
     try:
-        with mock.patch.object(lerobot_train, "make_dataset", make_window_dataset):
+        with (mock.patch.object(lerobot_train, "make_dataset", make_dataset),
+              mock.patch.object(lerobot_train, "update_policy", update_policy)):
             lerobot_train.main()
     finally:
         sys.argv = saved

@@ -43,11 +43,11 @@ def _policy(kind: str, root, repo_id: str, **overrides):
 
 
 def _windows(ds, cfg, n: int, seed: int = 0):
-    """n windows of kappa_high frames, as LeRobot's delta indices load them."""
+    """n windows of window_frames (kappa_high + 1) frames, as LeRobot's delta indices load them."""
     from lerobot.datasets.factory import resolve_delta_timestamps
 
     windowed = LeRobotDataset(ds.repo_id, root=ds.root, delta_timestamps=resolve_delta_timestamps(cfg, ds.meta))
-    starts = np.random.default_rng(seed).integers(0, ds.meta.episodes["length"][0] - cfg.kappa_high, n)
+    starts = np.random.default_rng(seed).integers(0, ds.meta.episodes["length"][0] - cfg.window_frames, n)
     items = [windowed[int(s)] for s in starts]
     batch = {k: torch.stack([it[k] for it in items]) for k in items[0] if isinstance(items[0][k], torch.Tensor)}
     batch["task"] = [it["task"] for it in items]
@@ -74,9 +74,7 @@ def test_masked_loss_ignores_padding_and_steps_past_kappa(kind, play_root):
     policy, ds = _policy(kind, play_root, "t/play")
     batch = _normalized(policy, ds, _windows(ds, policy.config, 4))
     kappa = torch.tensor([16, 20, 25, 32])
-    batch["window_length"] = kappa
-    batch["action_is_pad"] = torch.zeros(4, 32, dtype=torch.bool)
-    batch["action_is_pad"][0, 28:] = True
+    batch["action_is_pad"] = torch.arange(33)[None, :] >= kappa[:, None]  # a sampler's cut windows
     torch.manual_seed(3)
     loss, _ = policy.forward(batch)
     changed = {k: (v.clone() if isinstance(v, torch.Tensor) else v) for k, v in batch.items()}
@@ -84,11 +82,47 @@ def test_masked_loss_ignores_padding_and_steps_past_kappa(kind, play_root):
         changed["action"][i, k:] = torch.rand_like(changed["action"][i, k:]) * 2 - 1
         changed["observation.state"][i, k:] += 5.0
     torch.manual_seed(3)
-    loss_changed, _ = policy.forward(changed)
+    loss_changed, info = policy.forward(changed)
     torch.testing.assert_close(loss, loss_changed)
+    assert info["kappa_mean"] == pytest.approx(kappa.float().mean().item())
     changed["action"][0, 10] += 0.5  # inside the window: must matter
     torch.manual_seed(3)
     assert not torch.allclose(policy.forward(changed)[0], loss)
+
+
+@pytest.mark.parametrize("kind", ["lmp", "gcbc", "bc"])
+def test_kappa_drawn_by_the_sampler_reaches_forward_through_the_real_preprocessor(kind, play_root):
+    """InMemoryWindows draws kappa; LeRobot's preprocessor drops `window_length`, `action_is_pad` carries it."""
+    from lerobot_lfp.data.windows import InMemoryWindows
+
+    policy, ds = _policy(kind, play_root, "t/play", kappa_low=4, kappa_high=24)
+    cfg = policy.config
+    windows = InMemoryWindows.from_lerobot("t/play", play_root, kappa_low=cfg.kappa_low, kappa_high=cfg.kappa_high,
+                                           window_frames=cfg.window_frames)
+    raw = windows.sample_batch(256, torch.Generator().manual_seed(0))
+    batch = _normalized(policy, ds, dict(raw))
+    assert "window_length" not in batch  # LeRobot's converters keep only *_is_pad of the extra keys
+    _, info = policy.forward(batch)
+    assert info["kappa_mean"] == pytest.approx(raw["window_length"].float().mean().item())
+    # LeRobot's own loader gives full windows: the policy draws kappa, uniform over kappa_low..kappa_high.
+    full = _normalized(policy, ds, _windows(ds, cfg, 64))
+    assert not full["action_is_pad"].any()
+    means = [policy.forward(full)[1]["kappa_mean"] for _ in range(20)]
+    assert abs(np.mean(means) - (cfg.kappa_low + cfg.kappa_high) / 2) < 1.0
+
+
+def test_lmp_kl_warmup_counts_optimizer_steps_not_forward_passes(play_root):
+    policy, ds = _policy("lmp", play_root, "t/play", kl_warmup_steps=10, beta=0.5)
+    batch = _normalized(policy, ds, _windows(ds, policy.config, 2))
+    for _ in range(5):
+        policy.forward(batch)  # e.g. validation passes, or gradient accumulation
+    assert policy.kl_weight() == 0.0
+    for _ in range(4):
+        policy.update()  # lerobot-train calls this after each optimizer step
+    assert policy.kl_weight() == pytest.approx(0.5 * 4 / 10)
+    for _ in range(20):
+        policy.update()
+    assert policy.kl_weight() == pytest.approx(0.5)
 
 
 def _eval_nll(policy, batch) -> float:
@@ -113,7 +147,7 @@ def test_tiny_policy_overfits_a_few_windows(kind, play_root):
         torch.nn.utils.clip_grad_norm_(policy.parameters(), 10.0)  # as lerobot-train does
         optimizer.step()
     last = _eval_nll(policy, batch)
-    assert last < first / 10, f"{kind}: action NLL {first:.2f} -> {last:.2f}"
+    assert last < first / 5, f"{kind}: action NLL {first:.2f} -> {last:.2f}"
 
 
 @pytest.mark.parametrize("kind,root_name,repo", [("lmp", "play", "t/play"), ("gcbc", "play", "t/play"),

@@ -101,3 +101,20 @@ def test_coverage_counts_distinct_cells_in_collection_order():
     assert cmp["cells"] == {"play": 3, "demos": 1} and cmp["play_vs"]["demos"] == 3
     with pytest.raises(ValueError, match=r"\(T, 30\)"):
         cells(np.zeros((5, 7)))
+
+
+def test_demo_resets_delay_what_later_episodes_reach():
+    s = _states(300)
+    s[100:, STATE_NAMES.index("door")] = 0.1  # episode 2 (frames 100..199) reaches a new cell at once
+    s[200:, STATE_NAMES.index("block_x")] = 0.3  # episode 3 another
+    plain = coverage_curve(s, fps=30, points=3, episode_lengths=[100, 100, 100])
+    charged = coverage_curve(s, fps=30, points=3, episode_lengths=[100, 100, 100], reset_seconds=10.0)
+    # Two resets of 10 s: the stream ends 20 s later and each new cell is seen 10 s later per reset before it.
+    assert charged["total_minutes"] == pytest.approx((300 / 30 + 20) / 60)
+    assert plain["cells"] == [1, 2, 3] and charged["cells"] == [1, 2, 3]
+    assert charged["minutes"][0] == pytest.approx(30 / 60 / 3)
+    cmp = compare({"play": plain, "demos_with_resets": charged})
+    assert cmp["at_minutes"] == pytest.approx(round(300 / 30 / 60, 2))  # compared at the simulated length
+    assert cmp["cells"]["demos_with_resets"] == 1  # 10 s in: episode 2 has not started yet
+    with pytest.raises(ValueError, match="episode_lengths summing to the 300 frames"):
+        coverage_curve(s, fps=30, reset_seconds=5.0, episode_lengths=[100, 100])

@@ -7,6 +7,7 @@ import subprocess
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from lerobot_lfp.data.collect import collect, demo_specs, play_specs
@@ -95,12 +96,19 @@ def test_accelerate_launch_two_cpu_processes(datasets, tmp_path, bin_dir, subpro
 def test_lerobot_lfp_train_fast_path_takes_lerobot_train_arguments(datasets, tmp_path, bin_dir, subprocess_env):
     """`lerobot-lfp train` = lerobot-train's loop and arguments with the in-memory window sampler."""
     out = tmp_path / "run"
-    cmd = _train_cmd(bin_dir, "lmp", datasets / "play", "t/play", out, 20)
+    cmd = _train_cmd(bin_dir, "lmp", datasets / "play", "t/play", out, 20, "--lfp.holdout=0.5", "--lfp.val_freq=10")
     cmd[0] = str(bin_dir / "lerobot-lfp")
     cmd.insert(1, "train")
     proc = subprocess.run(cmd, capture_output=True, text=True, env=subprocess_env, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert _last_step(out) == 20
+    # One of the two play episodes is held out; its windows are scored every 10 steps under both plans.
+    rows = [json.loads(line) for line in (out / "validation.jsonl").read_text().splitlines()]
+    assert [r["step"] for r in rows] == [10, 20]
+    for key in ("val_action_loss", "val_action_loss_proposal", "val_kl", "val_gripper_accuracy"):
+        assert all(np.isfinite(r[key]) for r in rows), key
+    assert 0.0 <= rows[-1]["val_gripper_accuracy"] <= 1.0
+    assert "validation step=20" in proc.stderr + proc.stdout
     bad = subprocess.run([str(bin_dir / "lerobot-lfp"), "train", "--policy.type=act", "--dataset.repo_id=t/play",
                           f"--dataset.root={datasets / 'play'}", f"--output_dir={tmp_path / 'bad'}",
                           "--policy.push_to_hub=false", "--steps=1"],

@@ -16,8 +16,10 @@ frame by frame and, for cameras, seeks and decodes every frame of every window f
 A window is drawn as in the paper's hindsight relabelling: ``kappa ~ U{kappa_low..kappa_high}``, then
 a start uniform over *all* valid ``(episode, start)`` pairs for that kappa (an episode of length
 ``L`` has ``L - kappa + 1`` of them), so no window crosses an episode boundary.  Every window is
-padded to ``kappa_high`` steps: padded steps repeat the window's last real frame (the goal), so
-``x[..., kappa - 1, :]`` and ``x[..., -1, :]`` are both the goal, and ``<key>_is_pad`` flags them.
+padded to ``window_frames`` steps (default ``kappa_high``; the policies ask for ``kappa_high + 1`` so that
+every window ends in padding and its kappa survives LeRobot's preprocessor as ``action_is_pad``): padded
+steps repeat the window's last real frame (the goal), so ``x[..., kappa - 1, :]`` and ``x[..., -1, :]`` are
+both the goal, and ``<key>_is_pad`` flags them.
 
 Two ways to draw:
 
@@ -81,11 +83,11 @@ def _uniform01(h: np.ndarray) -> np.ndarray:
 
 
 class InMemoryWindows(torch.utils.data.Dataset):
-    """Variable-length (kappa) windows of a play dataset, padded to ``kappa_high``, from RAM.
+    """Variable-length (kappa) windows of a play dataset, padded to ``window_frames``, from RAM.
 
     Build it with :meth:`from_lerobot`.  Items follow LeRobot's batch layout: ``observation.state``
-    ``(kappa_high, S)``, ``action`` ``(kappa_high, A)``, ``observation.images.<cam>``
-    ``(kappa_high, 3, H, W)`` float32 in [0, 1], ``<key>_is_pad`` ``(kappa_high,)`` bool (True from
+    ``(T, S)``, ``action`` ``(T, A)``, ``observation.images.<cam>`` ``(T, 3, H, W)`` float32 in [0, 1]
+    (T = ``window_frames``), ``<key>_is_pad`` ``(T,)`` bool (True from
     step ``kappa`` on), ``window_length`` = kappa, ``episode_index``, ``frame_index`` (window start
     within its episode), ``index`` (global index of the start frame) and ``task`` (str).
     """
@@ -109,10 +111,14 @@ class InMemoryWindows(torch.utils.data.Dataset):
         kappa_high: int = 32,
         seed: int = 0,
         root: Path | None = None,
+        window_frames: int | None = None,
     ):
         super().__init__()
         kappa_low, kappa_high = _check_kappas(kappa_low, kappa_high)
         self.kappa_low, self.kappa_high = kappa_low, kappa_high
+        self.window_frames = kappa_high if window_frames is None else int(window_frames)
+        if self.window_frames < kappa_high:
+            raise ValueError(f"window_frames ({self.window_frames}) must be >= kappa_high ({kappa_high})")
         self.seed = int(seed)
         self.epoch = 0
         self.root = root
@@ -174,11 +180,11 @@ class InMemoryWindows(torch.utils.data.Dataset):
         self._valid_starts = torch.from_numpy(starts)  # (K, E)
         self._cum_starts = torch.from_numpy(cum)  # (K, E + 1): (episode, start) pairs before episode e
         self._num_pairs = self._cum_starts[:, -1].clone()  # (K,) all valid (episode, start) pairs per kappa
-        self._steps = torch.arange(kappa_high)
+        self._steps = torch.arange(self.window_frames)
         # Plain-Python / numpy copies for the one-item path (__getitem__).
         self._cum_lists = [row.tolist() for row in cum]
         self._ep_from_list = ep_from.tolist()
-        self._offsets = np.minimum(np.arange(kappa_high)[None, :], kappas[:, None] - 1)  # (K, T) pad = goal
+        self._offsets = np.minimum(np.arange(self.window_frames)[None, :], kappas[:, None] - 1)  # (K, T) pad = goal
 
     # ------------------------------------------------------------------------------------------------
     # Construction from a LeRobot dataset
@@ -196,6 +202,7 @@ class InMemoryWindows(torch.utils.data.Dataset):
         kappa_high: int = 32,
         seed: int = 0,
         episodes: Sequence[int] | None = None,
+        window_frames: int | None = None,
     ) -> InMemoryWindows:
         """Load a LeRobot v3.0 dataset stored at ``root`` (no network).
 
@@ -264,6 +271,7 @@ class InMemoryWindows(torch.utils.data.Dataset):
             kappa_high=kappa_high,
             seed=seed,
             root=root,
+            window_frames=window_frames,
         )
         ds.repo_id = repo_id
         ds.load_seconds = load_s
@@ -382,7 +390,7 @@ class InMemoryWindows(torch.utils.data.Dataset):
     ) -> torch.Tensor:
         """(B, T, 3, H, W): the kappa real frames read from the memmap, padded steps repeat the goal."""
         arr = self._image_array(key)
-        b, t = len(first), self.kappa_high
+        b, t = len(first), self.window_frames
         h, w = arr.shape[1], arr.shape[2]
         shape = (b, t, 3, h, w)
         if buf is not None and tuple(buf.shape) == shape and buf.dtype == dtype and buf.device.type == "cpu":

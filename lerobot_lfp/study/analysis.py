@@ -19,13 +19,17 @@ def analyse(study) -> dict:
     if path.exists():
         return json.loads(path.read_text())
     from lerobot_lfp.evaluation.runner import load_policy
-    from lerobot_lfp.study.coverage import compare, coverage_curve
+    from lerobot_lfp.study.coverage import compare, coverage_curve, demo_reset_seconds
     from lerobot_lfp.study.latents import latent_map
 
     curves = {}
     for kind in ("play", "demos", "random"):
         w = _windows(study, kind)
         curves[kind] = coverage_curve(w.state.numpy(), w.fps)
+        if kind == "demos":
+            curves["demos_with_resets"] = coverage_curve(w.state.numpy(), w.fps,
+                                                         episode_lengths=w.episode_length.tolist(),
+                                                         reset_seconds=demo_reset_seconds())
     lmp = json.loads(study.eval_out("lmp").read_text())[0]
     loaded = load_policy(lmp["checkpoint"])
     cfg = loaded.config

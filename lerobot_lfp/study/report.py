@@ -67,7 +67,9 @@ def summarize(evals: dict, analysis: dict, study, wall: float, command: str) -> 
         "policies": policies,
         "ablation": {"play_minutes": ablation, "bc_demo_minutes": round(demo_minutes, 1),
                      "bc_average": policies["bc"]["average"], "steps": p.ablation_steps},
-        "coverage": cov, "retries": lmp_retries, "latents_skipped": analysis["latents"].get("skipped"),
+        "coverage": cov, "retries": lmp_retries,
+        "demo_reset_seconds": analysis["coverage"]["curves"].get("demos_with_resets", {}).get("reset_seconds"),
+        "latents_skipped": analysis["latents"].get("skipped"),
         "paper": PAPER,
     }
     summary["targets"] = targets(summary)
@@ -87,6 +89,9 @@ def targets(s: dict) -> list[dict]:
         {"target": "LMP >= 78.8% with a 0.4 m perturbation", "value": lmp04,
          "met": lmp04 is not None and lmp04 >= 0.788},
         {"target": "play coverage >= 4x the demos'", "value": ratio, "met": ratio is not None and ratio >= 4},
+        {"target": "play coverage >= 4x the demos' (demo resets charged)",
+         "value": (s["coverage"].get("play_vs") or {}).get("demos_with_resets"),
+         "met": ((s["coverage"].get("play_vs") or {}).get("demos_with_resets") or 0) >= 4},
         {"target": "(ambition) LMP >= 90%", "value": lmp, "met": lmp >= 0.90},
         {"target": "(ambition) LMP on 30 min of play >= BC", "value": None if small is None else small["average"],
          "met": small is not None and small["average"] >= pol["bc"]["average"]},
@@ -192,6 +197,12 @@ def markdown(s: dict, files: dict[str, str]) -> str:
           + f" (paper {s['paper']['coverage_play_vs_demos']}x); play / random: "
           + (f"**{cov['play_vs']['random']:.2f}x**" if cov["play_vs"].get("random") else "n/a")
           + f" (paper {s['paper']['coverage_play_vs_random']}x)."]
+    with_resets = cov["play_vs"].get("demos_with_resets")
+    if with_resets:
+        reset_s = s.get("demo_reset_seconds")
+        L += ["", f"With each demo charged the {reset_s:.1f} s the scripted expert needs to reset a random scene "
+              "(one block pick-and-place, one door and one drawer move, 1.5 button presses; "
+              "`study.coverage.demo_reset_seconds`): play / demos **" + f"{with_resets:.2f}x**."]
     L += ["", "## Latent plan space (Fig. 4)", ""]
     if "latents" in files:
         L += [f"![t-SNE]({files['latents']})", "", "Plan-recognition means of random play windows (grey) and of "

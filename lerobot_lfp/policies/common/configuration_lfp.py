@@ -16,6 +16,8 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 
 ACTION_HEADS = ("logistic_mixture", "mse")
 ACTION_SAMPLING = ("sample", "mode")
+ACTION_SPACES = ("absolute", "relative")
+GRIPPER_HEADS = ("binary", "continuous")
 
 
 @dataclass
@@ -34,11 +36,28 @@ class LfpConfig(PreTrainedConfig):
     # The RNN policy.
     rnn_hidden_dim: int = 256
     rnn_layers: int = 2
+    # What the network predicts (`action_codec`): "absolute" poses as the env takes them (the paper), or
+    # "relative" offsets from the current end-effector pose, scaled by these metres / radians to [-1, 1].
+    action_space: str = "relative"
+    relative_position_scale: float = 0.05
+    relative_rotation_scale: float = 0.35
+    # Gripper: a separate open/closed logit with binary cross-entropy ("binary"), or one more continuous
+    # dimension of the action head ("continuous", the paper).
+    gripper_head: str = "binary"
     # Action head: PixelCNN++-style discretized logistic mixture, or a deterministic MSE head.
     action_head: str = "logistic_mixture"
     num_mixtures: int = 10
     num_bins: int = 256
     action_sampling: str = "sample"
+    sampling_temperature: float = 1.0  # "sample": divides the mixture's logits, multiplies its scales
+    mixture_init_log_scale: float = 0.0  # each component's starting log scale on [-1, 1] (PixelCNN++: 0)
+    mixture_init_mean_spread: float = 0.8  # starting component means evenly over (-spread, spread)
+    mixture_log_scale_min: float = -7.0  # the scale floor
+    # Gaussian noise added to the normalised state while training (calvin_agent uses 0.01).
+    state_noise_std: float = 0.0
+    # Run time: 0 carries the RNN state through the episode; k > 0 re-runs the RNN from a zero state over the
+    # last k steps at every step, the context length it was trained on.
+    rnn_context: int = 0
     # Training.
     optimizer_lr: float = 2e-4
     optimizer_weight_decay: float = 0.0
@@ -62,17 +81,40 @@ class LfpConfig(PreTrainedConfig):
             raise ValueError(f"action_head {self.action_head!r} is not one of {ACTION_HEADS}")
         if self.action_sampling not in ACTION_SAMPLING:
             raise ValueError(f"action_sampling {self.action_sampling!r} is not one of {ACTION_SAMPLING}")
+        if self.action_space not in ACTION_SPACES:
+            raise ValueError(f"action_space {self.action_space!r} is not one of {ACTION_SPACES}")
+        if self.gripper_head not in GRIPPER_HEADS:
+            raise ValueError(f"gripper_head {self.gripper_head!r} is not one of {GRIPPER_HEADS}")
+        if self.relative_position_scale <= 0 or self.relative_rotation_scale <= 0:
+            raise ValueError(f"relative scales must be > 0, got position {self.relative_position_scale}, "
+                             f"rotation {self.relative_rotation_scale}")
+        if not self.sampling_temperature > 0:
+            raise ValueError(f"sampling_temperature must be > 0, got {self.sampling_temperature}")
+        if self.state_noise_std < 0 or self.rnn_context < 0:
+            raise ValueError(f"need state_noise_std >= 0 and rnn_context >= 0, got {self.state_noise_std}, "
+                             f"{self.rnn_context}")
+        if self.action_space == "relative":
+            # The policy turns raw absolute actions into offsets itself (`action_codec`), so the normalizer
+            # must leave actions in metres: the codec's fixed scales replace min-max.
+            self.normalization_mapping = {**self.normalization_mapping, "ACTION": NormalizationMode.IDENTITY}
         if self.num_bins < 2 or self.num_mixtures < 1:
             raise ValueError(f"need num_bins >= 2 and num_mixtures >= 1, got {self.num_bins}, {self.num_mixtures}")
 
     # ----- LeRobot hooks -----------------------------------------------------------------------
+    # Windows are kappa_high + 1 frames: one more than the longest kappa, so a window whose kappa a sampler
+    # already drew (`InMemoryWindows`) always ends in padding and says its kappa through `action_is_pad`,
+    # while LeRobot's own full windows (no padding) get kappa drawn by the policy.
+    @property
+    def window_frames(self) -> int:
+        return self.kappa_high + 1
+
     @property
     def observation_delta_indices(self) -> list[int]:
-        return list(range(self.kappa_high))
+        return list(range(self.window_frames))
 
     @property
     def action_delta_indices(self) -> list[int]:
-        return list(range(self.kappa_high))
+        return list(range(self.window_frames))
 
     @property
     def reward_delta_indices(self) -> None:
@@ -81,7 +123,7 @@ class LfpConfig(PreTrainedConfig):
     @property
     def drop_n_last_frames(self) -> int:
         """LeRobot 0.4.4 then samples with EpisodeAwareSampler, so no window runs past its episode."""
-        return self.kappa_high - 1
+        return self.window_frames - 1
 
     def get_optimizer_preset(self) -> AdamConfig:
         return AdamConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay,

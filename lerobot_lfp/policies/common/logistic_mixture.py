@@ -145,6 +145,8 @@ class LogisticMixtureHead(nn.Module):
         num_mixtures: int = 10,
         num_bins: int = 256,
         log_scale_min: float = -7.0,
+        init_log_scale: float = 0.0,
+        init_mean_spread: float = 0.8,
     ) -> None:
         super().__init__()
         for name, value in (("input_dim", input_dim), ("action_dim", action_dim), ("num_mixtures", num_mixtures)):
@@ -155,12 +157,16 @@ class LogisticMixtureHead(nn.Module):
         self.num_mixtures = num_mixtures
         self.num_bins = num_bins
         self.log_scale_min = log_scale_min
+        if not 0.0 <= init_mean_spread < 1.0:
+            raise ValueError(f"init_mean_spread must be in [0, 1), got {init_mean_spread}")
         self.proj = nn.Linear(input_dim, 3 * action_dim * num_mixtures)
-        # Spread the initial component means over (-1, 1) so the components start apart instead of collapsing.
-        if num_mixtures > 1:
-            with torch.no_grad():
-                bias = self.proj.bias.view(action_dim, 3, num_mixtures)
-                bias[:, 1] = torch.atanh(torch.linspace(-0.8, 0.8, num_mixtures))
+        # Spread the initial component means over (-spread, spread) so the components start apart instead of
+        # collapsing, each with scale exp(init_log_scale) (PixelCNN++'s 0: each component spans the range).
+        with torch.no_grad():
+            bias = self.proj.bias.view(action_dim, 3, num_mixtures)
+            if num_mixtures > 1:
+                bias[:, 1] = torch.atanh(torch.linspace(-init_mean_spread, init_mean_spread, num_mixtures))
+            bias[:, 2] = init_log_scale
 
     def forward(self, features: Tensor) -> MixtureParams:
         """features (..., input_dim) -> MixtureParams with tensors of shape (..., action_dim, num_mixtures)."""

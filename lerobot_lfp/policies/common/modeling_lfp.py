@@ -1,11 +1,13 @@
 """The network and LeRobot policy shared by lmp, gcbc, bc and mtbc: they differ only in what the RNN policy
 is conditioned on (goal, latent plan, task id), so one module builds all four from switches.
 
-Training batches are windows of `kappa_high` frames (`observation.state` (B, K, D), cameras (B, K, 3, H, W),
-`action` (B, K, A), `action_is_pad` (B, K)). Each window's length kappa ~ U{kappa_low..kappa_high} is drawn
-here (or taken from `window_length` when a sampler already drew it); frame kappa - 1 is the hindsight goal and
-steps past kappa are masked out of the loss. At run time the goal arrives stacked as a second frame onto the
-state and each camera (see `processor_lfp.StackGoalProcessorStep`).
+Training batches are windows of `window_frames` = kappa_high + 1 frames (`observation.state` (B, K, D),
+cameras (B, K, 3, H, W), `action` (B, K, A), `action_is_pad` (B, K)). A window that ends in padding was cut
+by a sampler (`InMemoryWindows`): its kappa is its unpadded length. A window without padding (LeRobot's own
+loader) gets kappa ~ U{kappa_low..kappa_high} drawn here. Frame kappa - 1 is the hindsight goal and steps
+past kappa are masked out of the loss. At run time the goal arrives stacked as a second frame onto the state
+and each camera (see `processor_lfp.StackGoalProcessorStep`). What the head predicts (absolute or relative
+actions, the gripper as a binary logit or not) is `action_codec`'s business.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 from torch import Tensor, nn
 
+from lerobot_lfp.policies.common.action_codec import ActionCodec
 from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
 from lerobot_lfp.policies.common.encoders import MLP, PerceptionEncoder
 from lerobot_lfp.policies.common.logistic_mixture import (
@@ -25,15 +28,20 @@ from lerobot_lfp.policies.common.logistic_mixture import (
     mode,
     sample,
 )
+from lerobot_lfp.policies.common.processor_lfp import EE_POSE
 
 
-def sample_window_lengths(valid: Tensor, kappa_low: int, kappa_high: int, generator: torch.Generator | None = None
-                          ) -> Tensor:
-    """kappa ~ U{kappa_low..kappa_high} per window, cut to the window's unpadded length."""
-    b = valid.shape[0]
-    kappa = torch.randint(kappa_low, kappa_high + 1, (b,), generator=generator, device="cpu").to(valid.device)
+def window_lengths(valid: Tensor, kappa_low: int, kappa_high: int, generator: torch.Generator | None = None
+                   ) -> Tensor:
+    """Each window's kappa: its unpadded length if it ends in padding, else a draw from U{kappa_low..kappa_high}.
+
+    A padded window was cut by a sampler that drew its kappa already: drawing again would make the effective
+    kappa the smaller of two draws, skewed short.
+    """
+    b, k = valid.shape
+    drawn = torch.randint(kappa_low, min(kappa_high, k) + 1, (b,), generator=generator, device="cpu")
     available = valid.long().sum(dim=1).clamp(min=1)
-    return torch.minimum(kappa, available)
+    return torch.where(available < k, available, drawn.to(valid.device))
 
 
 def step_mask(kappa: Tensor, length: int) -> Tensor:
@@ -53,11 +61,11 @@ def check_episode_lengths(dataset_meta, config: LfpConfig) -> None:
     if not lengths or max(lengths) < config.kappa_low:
         raise ValueError(f"every episode is shorter than kappa_low={config.kappa_low} frames (longest: "
                          f"{max(lengths, default=0)}); lower --policy.kappa_low or record longer episodes")
-    short = sum(n < config.kappa_high for n in lengths)
+    short = sum(n < config.window_frames for n in lengths)
     if short:
         logging.getLogger(__name__).warning(
-            "%d of %d episodes are shorter than kappa_high=%d and are skipped by LeRobot's sampler",
-            short, len(lengths), config.kappa_high)
+            "%d of %d episodes are shorter than a window (%d frames) and are skipped by LeRobot's sampler",
+            short, len(lengths), config.window_frames)
 
 
 def diagonal_gaussian_kl(mu_q: Tensor, log_std_q: Tensor, mu_p: Tensor, log_std_p: Tensor) -> Tensor:
@@ -81,6 +89,11 @@ class GaussianFromFeatures(nn.Module):
     def forward(self, x: Tensor) -> tuple[Tensor, Tensor]:
         mu, log_std = self.out(x).chunk(2, dim=-1)
         return mu, log_std.clamp(self.min_log_std, self.max_log_std)
+
+
+def make_codec(config: LfpConfig) -> ActionCodec:
+    return ActionCodec(config.action_space, config.gripper_head == "binary", config.relative_position_scale,
+                       config.relative_rotation_scale, config.action_dim)
 
 
 class SequencePolicyNet(nn.Module):
@@ -108,11 +121,16 @@ class SequencePolicyNet(nn.Module):
             self.task_embedding = nn.Embedding(num_tasks, config.task_embedding_dim)
             cond += config.task_embedding_dim
         self.rnn = nn.GRU(e + cond, config.rnn_hidden_dim, num_layers=config.rnn_layers, batch_first=True)
-        a = config.action_dim
+        self.codec = make_codec(config)
+        c = self.codec.continuous_dim
         if config.action_head == "logistic_mixture":
-            self.head = LogisticMixtureHead(config.rnn_hidden_dim, a, config.num_mixtures, config.num_bins)
+            self.head = LogisticMixtureHead(config.rnn_hidden_dim, c, config.num_mixtures, config.num_bins,
+                                            log_scale_min=config.mixture_log_scale_min,
+                                            init_log_scale=config.mixture_init_log_scale,
+                                            init_mean_spread=config.mixture_init_mean_spread)
         else:
-            self.head = nn.Linear(config.rnn_hidden_dim, a)
+            self.head = nn.Linear(config.rnn_hidden_dim, c)
+        self.gripper_head = nn.Linear(config.rnn_hidden_dim, 1) if self.codec.binary_gripper else None
 
     # ----- pieces ----------------------------------------------------------------------------------
     def encode(self, state: Tensor, images: dict[str, Tensor]) -> Tensor:
@@ -163,23 +181,48 @@ class LfpPolicy(PreTrainedPolicy):
 
     def reset(self) -> None:
         self._hidden: Tensor | None = None
+        self._context: Tensor | None = None
         self._plan: Tensor | None = None
         self._steps = 0
         # The latest re-plan ({"step", "z", "mean", "std"}), kept for the rerun recorder (`lerobot_lfp.viz`).
         self.last_plan: dict[str, Tensor | int] | None = None
 
     def forward(self, batch: dict[str, Tensor], reduction: str = "mean") -> tuple[Tensor, dict]:
-        cfg = self.config
         state = batch[OBS_STATE]
         if state.dim() != 3:
             raise ValueError(f"{OBS_STATE} has shape {tuple(state.shape)}; training expects windows (B, K, D)")
+        if self.training and self.config.state_noise_std > 0:
+            state = state + self.config.state_noise_std * torch.randn_like(state)
+        out = self.window_outputs(batch, state)
+        loss = out["action_loss"]
+        info = {"action_nll": float(loss.mean().detach()), "kappa_mean": float(out["kappa"].float().mean())}
+        if out["gripper_accuracy"] is not None:
+            info["gripper_accuracy"] = float(out["gripper_accuracy"].mean())
+        if out["kl"] is not None:
+            loss = loss + self.kl_weight() * self._kl_term(out["kl"])
+            info["kl"] = float(out["kl"].mean().detach())
+        if reduction == "none":
+            return loss, info
+        loss = loss.mean()
+        info["loss"] = float(loss.detach())
+        return loss, info
+
+    def window_outputs(self, batch: dict[str, Tensor], state: Tensor | None = None, plan: str = "recognition"
+                       ) -> dict[str, Tensor | None]:
+        """Per-window action loss (B,), kappa, KL and gripper accuracy of a batch of windows.
+
+        `plan`: the latent plan the policy is decoded under, "recognition" (training's, the posterior mean when
+        not training) or "proposal" (the prior's mean, what the policy gets at run time): calvin_agent's two
+        validation losses.
+        """
+        if plan not in ("recognition", "proposal"):
+            raise ValueError(f"plan {plan!r} is not 'recognition' or 'proposal'")
+        cfg = self.config
+        state = batch[OBS_STATE] if state is None else state
         actions = batch[ACTION]
         b, k = actions.shape[:2]
         valid = ~batch.get(f"{ACTION}_is_pad", torch.zeros(b, k, dtype=torch.bool, device=actions.device))
-        if "window_length" in batch:
-            kappa = batch["window_length"].to(actions.device).long().clamp(1, k)
-        else:
-            kappa = sample_window_lengths(valid, cfg.kappa_low, min(cfg.kappa_high, k))
+        kappa = window_lengths(valid, cfg.kappa_low, cfg.kappa_high)
         mask = step_mask(kappa, k) & valid
         features = self.net.encode(state, self._images(batch))
         goal = gather_frame(features, kappa - 1) if self.use_goal else None
@@ -187,24 +230,23 @@ class LfpPolicy(PreTrainedPolicy):
         if self.use_plan:
             mu_q, log_std_q = self.net.recognize(features, kappa)
             mu_p, log_std_p = self.net.propose(features[:, 0], gather_frame(features, kappa - 1))
-            # Reparameterised sample while training; the posterior mean when evaluating a loss.
-            z = mu_q + log_std_q.exp() * torch.randn_like(mu_q) if self.training else mu_q
             kl = diagonal_gaussian_kl(mu_q, log_std_q, mu_p, log_std_p)
+            if plan == "proposal":
+                z = mu_p
+            else:  # reparameterised sample while training; the posterior mean when evaluating a loss
+                z = mu_q + log_std_q.exp() * torch.randn_like(mu_q) if self.training else mu_q
         task = self._task_ids(batch, b, actions.device) if self.use_task else None
         hidden, _ = self.net.rnn(self.net.policy_step_inputs(features, goal, z, task))
-        nll = self._action_nll(hidden, actions)  # (B, K)
+        continuous, gripper = self.net.codec.encode(actions, batch.get(EE_POSE))
+        nll = self._action_nll(hidden, continuous)  # (B, K)
+        accuracy = None
+        if gripper is not None:
+            logit = self.net.gripper_head(hidden).squeeze(-1)
+            nll = nll + nn.functional.binary_cross_entropy_with_logits(logit, gripper, reduction="none")
+            hits = ((logit > 0).float() == gripper).float()
+            accuracy = (hits * mask).sum(1) / mask.sum(1).clamp(min=1)
         per_window = (nll * mask).sum(1) / mask.sum(1).clamp(min=1)
-        loss = per_window
-        info = {"action_nll": float(per_window.mean().detach()), "kappa_mean": float(kappa.float().mean())}
-        if kl is not None:
-            weighted = self.kl_weight() * self._kl_term(kl)
-            loss = loss + weighted
-            info["kl"] = float(kl.mean().detach())
-        if reduction == "none":
-            return loss, info
-        loss = loss.mean()
-        info["loss"] = float(loss.detach())
-        return loss, info
+        return {"action_loss": per_window, "kappa": kappa, "kl": kl, "gripper_accuracy": accuracy}
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor]) -> Tensor:
@@ -238,9 +280,22 @@ class LfpPolicy(PreTrainedPolicy):
                 self.last_plan = {"step": self._steps, "z": self._plan, "mean": mu, "std": log_std.exp()}
             z = self._plan
         task = self._task_ids(batch, state.shape[0], state.device) if self.use_task else None
-        hidden, self._hidden = self.net.rnn(self.net.policy_step_inputs(features, goal, z, task), self._hidden)
+        hidden = self._rnn_step(self.net.policy_step_inputs(features, goal, z, task))
         self._steps += 1
-        return self._decode(hidden)  # (B, 1, A)
+        ee_pose = batch.get(EE_POSE)
+        if ee_pose is not None and ee_pose.dim() == 3:  # (B, 2, 7) with the goal stacked on
+            ee_pose = ee_pose[:, 0]
+        return self._decode(hidden, None if ee_pose is None else ee_pose[:, None])  # (B, 1, A)
+
+    def _rnn_step(self, inputs: Tensor) -> Tensor:
+        """One run-time RNN step: carry the state, or re-run over the last `rnn_context` steps from zero."""
+        context = self.config.rnn_context
+        if context <= 0:
+            hidden, self._hidden = self.net.rnn(inputs, self._hidden)
+            return hidden
+        self._context = inputs if self._context is None else torch.cat([self._context, inputs], dim=1)[:, -context:]
+        hidden, _ = self.net.rnn(self._context)
+        return hidden[:, -1:]
 
     def generate_model_card(self, dataset_repo_id: str, model_type: str, license: str | None,
                             tags: list[str] | None):
@@ -298,14 +353,19 @@ class LfpPolicy(PreTrainedPolicy):
             raise ValueError(f"unknown task(s) {unknown}; this policy knows {names}")
         return torch.tensor([names.index(t) for t in tasks], device=device)
 
-    def _action_nll(self, hidden: Tensor, actions: Tensor) -> Tensor:
+    def _action_nll(self, hidden: Tensor, targets: Tensor) -> Tensor:
+        """(B, K) loss of the continuous head against the codec's targets."""
         if self.config.action_head == "logistic_mixture":
             params = self.net.head(hidden)
-            return -discretized_logistic_mixture_log_prob(params, actions, self.config.num_bins).sum(-1)
-        return ((self.net.head(hidden) - actions) ** 2).sum(-1)
+            return -discretized_logistic_mixture_log_prob(params, targets, self.config.num_bins).sum(-1)
+        return ((self.net.head(hidden) - targets) ** 2).sum(-1)
 
-    def _decode(self, hidden: Tensor) -> Tensor:
+    def _decode(self, hidden: Tensor, ee_pose: Tensor | None) -> Tensor:
         if self.config.action_head != "logistic_mixture":
-            return self.net.head(hidden)
-        params = self.net.head(hidden)
-        return sample(params) if self.config.action_sampling == "sample" else mode(params)
+            continuous = self.net.head(hidden)
+        else:
+            params = self.net.head(hidden)
+            continuous = (sample(params, temperature=self.config.sampling_temperature)
+                          if self.config.action_sampling == "sample" else mode(params))
+        logit = self.net.gripper_head(hidden) if self.net.gripper_head is not None else None
+        return self.net.codec.decode(continuous, logit, ee_pose)

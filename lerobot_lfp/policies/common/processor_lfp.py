@@ -37,6 +37,7 @@ from lerobot.utils.constants import (
 from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
 
 ROBOT_STATE = f"{OBS_STR}.robot_state"
+EE_POSE = f"{OBS_STR}.ee_pose"  # the raw end-effector pose, for relative actions (see action_codec)
 GOAL_STATE = "goal_state"
 GOAL_IMAGE_PREFIX = f"{OBS_IMAGES}.goal_"
 PrePostProcessors = tuple[
@@ -68,15 +69,43 @@ class StackGoalProcessorStep(ObservationProcessorStep):
         return features
 
 
+@dataclass
+@ProcessorStepRegistry.register(name="lfp_raw_ee_pose")
+class RawEndEffectorPoseStep(ObservationProcessorStep):
+    """Copy the unnormalised end-effector pose, `observation.state[..., :7]`, to `observation.ee_pose`.
+
+    Relative actions are offsets from this pose (metres and radians), so the policy needs it before the
+    normalizer rescales the state; the normalizer has no stats for the new key and passes it through.
+    """
+
+    def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
+        state = observation.get(OBS_STATE)
+        if state is not None:
+            if state.shape[-1] < 7:
+                raise ValueError(f"{OBS_STATE} has {state.shape[-1]} dims; relative actions need the end-effector "
+                                 "pose (x, y, z, qw, qx, qy, qz) as its first 7")
+            observation[EE_POSE] = state[..., :7].clone()
+        return observation
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
 def make_lfp_pre_post_processors(
     config: LfpConfig, dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None
 ) -> PrePostProcessors:
-    """Rename -> batch -> stack goal -> device -> normalize; unnormalize -> cpu (LeRobot's step names)."""
+    """Rename -> batch -> stack goal [-> raw ee pose] -> device -> normalize; unnormalize -> cpu.
+
+    LeRobot's step names; the raw ee pose step only for `action_space="relative"`.
+    """
     features = {**config.input_features, **config.output_features}
     pre = [
         RenameObservationsProcessorStep(rename_map={}),
         AddBatchDimensionProcessorStep(),
         StackGoalProcessorStep(),
+        *([RawEndEffectorPoseStep()] if config.action_space == "relative" else []),
         DeviceProcessorStep(device=config.device),
         NormalizerProcessorStep(features=features, norm_map=config.normalization_mapping, stats=dataset_stats,
                                 device=config.device),

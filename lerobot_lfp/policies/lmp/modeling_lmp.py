@@ -24,9 +24,11 @@ class LMPPolicy(LfpPolicy):
         super().__init__(config, **kwargs)
         self.register_buffer("optimizer_steps", torch.zeros((), dtype=torch.long))
 
+    def update(self) -> None:
+        """Called by lerobot-train after every optimizer step: the KL warm-up counts steps, not forward passes."""
+        self.optimizer_steps += 1
+
     def kl_weight(self) -> float:
-        if self.training:
-            self.optimizer_steps += 1
         warmup = self.config.kl_warmup_steps
         ramp = 1.0 if warmup <= 0 else min(1.0, float(self.optimizer_steps) / warmup)
         return self.config.beta * ramp

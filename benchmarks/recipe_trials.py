@@ -1,0 +1,190 @@
+"""One recipe trial: train a policy type on play or demos in this process, score it on validation cases.
+
+The same pieces `lerobot-lfp train` and `lerobot-lfp eval` use (the policy classes, their processors,
+`InMemoryWindows`, `evaluation.runner.evaluate` on `--env.split=val` cases), without lerobot-train's
+start-up, so a trial of a few thousand steps takes minutes. Data is simulated once per (kind, size, seed)
+and cached under `outputs/recipe/data/`.
+
+    .venv/bin/python benchmarks/recipe_trials.py --policy bc --task grasp_lift --steps 2000 \
+        --set action_space=relative gripper_head=binary action_head=mse
+    .venv/bin/python benchmarks/recipe_trials.py --policy gcbc --play-minutes 60 --tasks all --cases 3
+
+Each run appends one JSON line (arguments, validation success per task, loss, seconds) to `--log`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+
+DATA_DIR = Path("outputs/recipe/data")
+
+
+def _episode(spec):
+    from lerobot_lfp.data.collect import _run_spec
+
+    _, frames, _ = _run_spec(spec)
+    return frames["observation.state"], frames["action"]
+
+
+def simulate(kind: str, amount: int, seed: int, task: str = "") -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Play (amount = minutes, 3-minute sessions) or demos of one task (amount = demos); cached .npz."""
+    from lerobot_lfp.data.collect import demo_specs, play_specs
+
+    path = DATA_DIR / f"{kind}_{task or 'all'}_{amount}_{seed}.npz"
+    if path.exists():
+        d = np.load(path, allow_pickle=True)
+        return ([np.asarray(s, dtype=np.float32) for s in d["states"]],
+                [np.asarray(x, dtype=np.float32) for x in d["actions"]])
+    specs = (play_specs(amount, seed, 3.0, (), 128) if kind == "play"
+             else demo_specs([task], amount, seed, (), 128))
+    with mp.get_context("fork").Pool(2) as pool:
+        out = pool.map(_episode, specs)
+    states, actions = [o[0] for o in out], [o[1] for o in out]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    boxed = np.empty((2, len(states)), dtype=object)
+    boxed[0, :], boxed[1, :] = states, actions  # ragged-safe: equal lengths must not become one 3-D array
+    np.savez(path, states=boxed[0], actions=boxed[1])
+    return states, actions
+
+
+def stats_of(x: np.ndarray) -> dict:
+    return {"mean": x.mean(0), "std": x.std(0), "min": x.min(0), "max": x.max(0), "count": np.array([len(x)])}
+
+
+def build(policy_type: str, overrides: dict, states: list[np.ndarray], actions: list[np.ndarray], task: str | None):
+    """Policy, processors and windows, as lerobot-train would build them for this data."""
+    from lerobot.configs.policies import PreTrainedConfig
+    from lerobot.configs.types import FeatureType, PolicyFeature
+
+    import lerobot_lfp
+    from lerobot_lfp.data.windows import InMemoryWindows
+    from lerobot_lfp.policies.common.processor_lfp import make_lfp_pre_post_processors
+
+    lerobot_lfp.register()
+    cls = PreTrainedConfig.get_choice_class(policy_type)
+    kwargs = dict(overrides)
+    if policy_type == "bc" and task:
+        kwargs.setdefault("task", task)
+    cfg = cls(device="cpu", **kwargs)
+    s_all, a_all = np.concatenate(states), np.concatenate(actions)
+    cfg.input_features = {"observation.state": PolicyFeature(FeatureType.STATE, (s_all.shape[1],))}
+    cfg.output_features = {"action": PolicyFeature(FeatureType.ACTION, (a_all.shape[1],))}
+    stats = {"observation.state": stats_of(s_all), "action": stats_of(a_all)}
+    from lerobot.policies.factory import get_policy_class
+
+    policy = get_policy_class(policy_type)(cfg)
+    pre, post = make_lfp_pre_post_processors(cfg, stats)
+    lengths = np.array([len(s) for s in states])
+    ends = np.cumsum(lengths)
+    tasks = [task or "play"]
+    windows = InMemoryWindows(state=s_all, action=a_all, episode_from=ends - lengths, episode_to=ends,
+                              tasks=tasks, kappa_low=cfg.kappa_low, kappa_high=cfg.kappa_high,
+                              window_frames=cfg.window_frames, seed=0)
+    return cfg, policy, pre, post, windows
+
+
+def train(policy, pre, windows, steps: int, batch_size: int, seed: int, log_every: int = 500) -> list[dict]:
+    """lerobot-train's update, top to bottom: preprocess, forward, backward, clip, step, policy.update()."""
+    import torch
+
+    cfg = policy.config
+    opt_cfg = cfg.get_optimizer_preset()
+    optimizer = torch.optim.Adam(policy.parameters(), lr=opt_cfg.lr, weight_decay=opt_cfg.weight_decay)
+    scheduler = cfg.get_scheduler_preset()
+    lr_scheduler = scheduler.build(optimizer, steps) if scheduler is not None else None
+    gen = torch.Generator().manual_seed(seed)
+    history = []
+    policy.train()
+    for step in range(1, steps + 1):
+        batch = pre(windows.sample_batch(batch_size, gen, with_images=False))
+        loss, info = policy.forward(batch)
+        optimizer.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(policy.parameters(), opt_cfg.grad_clip_norm)
+        optimizer.step()
+        if lr_scheduler is not None:
+            lr_scheduler.step()
+        if hasattr(policy, "update"):
+            policy.update()
+        if step % log_every == 0 or step == steps:
+            history.append({"step": step, **info})
+    return history
+
+
+def validate(policy, pre, post, tasks: list[str], cases: int, seed: int = 0) -> dict:
+    from lerobot_lfp.envs.configuration_playground import PlaygroundEnvConfig
+    from lerobot_lfp.evaluation.runner import LoadedPolicy, evaluate
+
+    env_cfg = PlaygroundEnvConfig(task=tasks[0] if len(tasks) == 1 else "all", cameras=[], split="val")
+    policy.eval()
+    out = evaluate(LoadedPolicy("in-memory", policy, pre, post), env_cfg, tasks, cases, seed=seed,
+                   batch_size=min(cases, 10))
+    report = out["report"]
+    return {t: r["success"] for t, r in report["per_task"].items()} | {"average": report["average"]["success"]}
+
+
+def parse_value(v: str):
+    try:
+        return json.loads(v)
+    except json.JSONDecodeError:
+        return v
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--policy", required=True, choices=["bc", "gcbc", "lmp", "mtbc"])
+    p.add_argument("--task", default="grasp_lift", help="bc: the task whose demos it learns")
+    p.add_argument("--demos", type=int, default=100)
+    p.add_argument("--play-minutes", type=int, default=60)
+    p.add_argument("--tasks", default=None, help="tasks to validate on: 'all' or comma-separated (default: --task)")
+    p.add_argument("--cases", type=int, default=20, help="validation cases per task")
+    p.add_argument("--steps", type=int, default=2000)
+    p.add_argument("--batch-size", type=int, default=64)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE", help="policy config overrides")
+    p.add_argument("--name", default="")
+    p.add_argument("--log", default="outputs/recipe/trials.jsonl")
+    a = p.parse_args()
+
+    import torch
+
+    from lerobot_lfp.envs.tasks import TASKS
+
+    torch.set_num_threads(int(os.environ.get("TRIAL_THREADS", "1")))
+    torch.manual_seed(a.seed)
+    np.random.seed(a.seed)
+    overrides = {k: parse_value(v) for k, v in (s.split("=", 1) for s in a.set)}
+    on_play = a.policy in ("gcbc", "lmp")
+    t0 = time.time()
+    if on_play:
+        states, actions = simulate("play", a.play_minutes, a.seed)
+    else:
+        states, actions = simulate("demo", a.demos, a.seed, a.task)
+    data_s = time.time() - t0
+    cfg, policy, pre, post, windows = build(a.policy, overrides, states, actions, None if on_play else a.task)
+    t1 = time.time()
+    history = train(policy, pre, windows, a.steps, a.batch_size, a.seed)
+    train_s = time.time() - t1
+    tasks = list(TASKS) if a.tasks == "all" else (a.tasks.split(",") if a.tasks else [a.task])
+    t2 = time.time()
+    success = validate(policy, pre, post, tasks, a.cases, a.seed)
+    row = {"name": a.name, "policy": a.policy, "set": overrides, "steps": a.steps, "batch_size": a.batch_size,
+           "data": f"play {a.play_minutes} min" if on_play else f"{a.demos} demos of {a.task}", "seed": a.seed,
+           "cases": a.cases, "val_success": success, "last": history[-1], "train_s": round(train_s, 1),
+           "eval_s": round(time.time() - t2, 1), "data_s": round(data_s, 1)}
+    Path(a.log).parent.mkdir(parents=True, exist_ok=True)
+    with open(a.log, "a") as f:
+        f.write(json.dumps(row) + "\n")
+    print(json.dumps({k: row[k] for k in ("name", "policy", "set", "steps", "train_s")}),
+          f"average {100 * success['average']:.1f}%", flush=True)
+
+
+if __name__ == "__main__":
+    main()
