@@ -50,7 +50,9 @@ def simulate(kind: str, amount: int, seed: int, task: str = "") -> tuple[list[np
     path.parent.mkdir(parents=True, exist_ok=True)
     boxed = np.empty((2, len(states)), dtype=object)
     boxed[0, :], boxed[1, :] = states, actions  # ragged-safe: equal lengths must not become one 3-D array
-    np.savez(path, states=boxed[0], actions=boxed[1])
+    tmp = path.with_suffix(f".{os.getpid()}.tmp.npz")  # atomic: a parallel trial never reads half a file
+    np.savez(tmp, states=boxed[0], actions=boxed[1])
+    os.replace(tmp, path)
     return states, actions
 
 
@@ -90,8 +92,12 @@ def build(policy_type: str, overrides: dict, states: list[np.ndarray], actions: 
     return cfg, policy, pre, post, windows
 
 
-def train(policy, pre, windows, steps: int, batch_size: int, seed: int, log_every: int = 500) -> list[dict]:
-    """lerobot-train's update, top to bottom: preprocess, forward, backward, clip, step, policy.update()."""
+def train(policy, pre, windows, steps: int, batch_size: int, seed: int, log_every: int = 500,
+          callbacks: dict | None = None) -> list[dict]:
+    """lerobot-train's update, top to bottom: preprocess, forward, backward, clip, step, policy.update().
+
+    `callbacks`: {step: fn()} run after that optimizer step (e.g. a validation), in training mode again after.
+    """
     import torch
 
     cfg = policy.config
@@ -115,6 +121,9 @@ def train(policy, pre, windows, steps: int, batch_size: int, seed: int, log_ever
             policy.update()
         if step % log_every == 0 or step == steps:
             history.append({"step": step, **info})
+        if callbacks and step in callbacks and step != steps:
+            callbacks[step]()
+            policy.train()
     return history
 
 
@@ -149,6 +158,11 @@ def main() -> None:
     p.add_argument("--batch-size", type=int, default=64)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE", help="policy config overrides")
+    p.add_argument("--variants", nargs="*", default=[], metavar="JSON",
+                   help="run-time settings to validate the same trained policy under as well, e.g. "
+                        "'{\"rnn_context\": 32}' (each a dict of config fields)")
+    p.add_argument("--val-at", nargs="*", type=int, default=[],
+                   help="also validate at these optimizer steps (a learning curve from one run)")
     p.add_argument("--name", default="")
     p.add_argument("--log", default="outputs/recipe/trials.jsonl")
     a = p.parse_args()
@@ -169,15 +183,37 @@ def main() -> None:
         states, actions = simulate("demo", a.demos, a.seed, a.task)
     data_s = time.time() - t0
     cfg, policy, pre, post, windows = build(a.policy, overrides, states, actions, None if on_play else a.task)
-    t1 = time.time()
-    history = train(policy, pre, windows, a.steps, a.batch_size, a.seed)
-    train_s = time.time() - t1
     tasks = list(TASKS) if a.tasks == "all" else (a.tasks.split(",") if a.tasks else [a.task])
+    curve = {}
+
+    def validate_at(step: int):
+        def run():
+            curve[step] = validate(policy, pre, post, tasks, a.cases, a.seed)["average"]
+            print(f"  step {step}: average {100 * curve[step]:.1f}%", flush=True)
+        return run
+
+    t1 = time.time()
+    history = train(policy, pre, windows, a.steps, a.batch_size, a.seed,
+                    callbacks={s: validate_at(s) for s in a.val_at})
+    train_s = time.time() - t1
     t2 = time.time()
     success = validate(policy, pre, post, tasks, a.cases, a.seed)
+    variants = {}
+    for v in a.variants:
+        changes = json.loads(v)
+        saved = {k: getattr(cfg, k) for k in changes}
+        for k, val in changes.items():
+            setattr(cfg, k, val)
+        variants[v] = validate(policy, pre, post, tasks, a.cases, a.seed)
+        for k, val in saved.items():
+            setattr(cfg, k, val)
+        print(f"  variant {v}: average {100 * variants[v]['average']:.1f}%", flush=True)
+    curve[a.steps] = success["average"]
     row = {"name": a.name, "policy": a.policy, "set": overrides, "steps": a.steps, "batch_size": a.batch_size,
            "data": f"play {a.play_minutes} min" if on_play else f"{a.demos} demos of {a.task}", "seed": a.seed,
-           "cases": a.cases, "val_success": success, "last": history[-1], "train_s": round(train_s, 1),
+           "cases": a.cases, "val_success": success, "variants": variants, "curve": curve,
+           "last": history[-1],
+           "train_s": round(train_s, 1),
            "eval_s": round(time.time() - t2, 1), "data_s": round(data_s, 1)}
     Path(a.log).parent.mkdir(parents=True, exist_ok=True)
     with open(a.log, "a") as f:

@@ -30,7 +30,7 @@ def test_smoke_preset_writes_every_artefact(smoke):
     out = base / "results"
     s = json.loads((out / "summary.json").read_text())
     assert s["preset"] == "smoke" and s["wall_time_s"] > 0
-    assert set(s["policies"]) == {"lmp", "gcbc", "bc", "mtbc"}
+    assert set(s["policies"]) == {"lmp", "gcbc", "bc", "mtbc", "lmp_paper", "gcbc_paper"}
     for name, pol in s["policies"].items():
         assert list(pol["per_task"]) == list(TASKS), name
         assert all(0 <= v <= 1 for v in pol["per_task"].values())
@@ -41,7 +41,11 @@ def test_smoke_preset_writes_every_artefact(smoke):
         assert list(s["policies"][name]["perturbation"]) == ["0.00", "0.40"]
     assert set(s["ablation"]["play_minutes"]) == {"1", "2"}
     cov = s["coverage"]
-    assert set(cov["cells"]) == {"play", "demos", "random"} and all(v > 0 for v in cov["cells"].values())
+    assert set(cov["cells"]) == {"play", "demos", "random", "demos_with_resets"}
+    assert all(cov["cells"][k] > 0 for k in ("play", "demos", "random"))
+    assert s["demo_reset_seconds"] > 5  # a scripted reset of a random scene takes seconds, not nothing
+    assert set(s["paper_recipe"]) == {"lmp_paper", "gcbc_paper"}
+    assert set(s["budget"]) == {"lmp", "gcbc", "bc", "mtbc"} and all(b["steps"] > 0 for b in s["budget"].values())
     assert s["retries"]["grasp_rollouts"] == sum(t in s["policies"]["lmp"]["per_task"] for t in
                                                  ("grasp_lift", "grasp_upright", "grasp_flat", "put_in_shelf",
                                                   "pull_out_of_shelf", "rotate_left", "rotate_right"))
@@ -51,8 +55,8 @@ def test_smoke_preset_writes_every_artefact(smoke):
         with Image.open(out / f) as im:
             assert im.size[0] > 300 and im.size[1] > 200, f
     readme = (out / "README.md").read_text()
-    for section in ("Success on the 18 tasks", "Perturbed starts", "Play budget", "Coverage", "Latent plan space",
-                    "Retrying", "Targets", "lerobot-lfp reproduce --preset smoke"):
+    for section in ("Success on the 18 tasks", "The paper's recipe at this budget", "Perturbed starts", "Play budget",
+                    "Coverage", "Latent plan space", "Retrying", "Targets", "lerobot-lfp reproduce --preset smoke"):
         assert section in readme, section
     for f in FIGURES:
         assert f"({f})" in readme

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from lerobot_lfp.envs.tasks import TASKS
 from lerobot_lfp.study.jobs import Job, run_jobs
-from lerobot_lfp.study.presets import Preset
+from lerobot_lfp.study.presets import PAPER_RECIPE, PAPER_RECIPE_BETA, Preset
 
 PY = sys.executable
 CLI = [PY, "-m", "lerobot_lfp.cli"]
@@ -59,28 +59,35 @@ class Study:
         ]
         trains = [self._train("lmp", "lmp", "play"), self._train("gcbc", "gcbc", "play"),
                   self._train("mtbc", "mtbc", "demos")]
+        trains += [self._train(f"{t}_paper", t, "play", extra=PAPER_RECIPE + (PAPER_RECIPE_BETA if t == "lmp" else []))
+                   for t in p.paper_recipe_policies]
         trains += [self._train(f"lmp_{m:g}min", "lmp", "play", minutes=m) for m in p.ablation_minutes]
         trains += [self._train(f"bc_{t}", "bc", "demos", task=t) for t in TASKS]
         evals = [self._eval_job(name, [name]) for name in ("lmp", "gcbc", "mtbc")]
+        evals += [self._eval_job(f"{t}_paper", [f"{t}_paper"]) for t in p.paper_recipe_policies]
         evals += [self._eval_job("bc", [f"bc_{t}" for t in TASKS])]
         evals += [self._eval_job("ablation", ["lmp", *[f"lmp_{m:g}min" for m in p.ablation_minutes]])]
         # Longest first within each stage keeps both lanes busy to the end.
-        order = ["train_lmp", "train_gcbc", *[f"train_lmp_{m:g}min" for m in p.ablation_minutes], "train_mtbc"]
+        order = ["train_lmp", "train_gcbc", *[f"train_{t}_paper" for t in p.paper_recipe_policies],
+                 *[f"train_lmp_{m:g}min" for m in p.ablation_minutes], "train_mtbc"]
         trains.sort(key=lambda j: order.index(j.name) if j.name in order else len(order))
         return jobs + trains + evals
 
-    def _train(self, name: str, policy: str, data: str, task: str | None = None, minutes: float | None = None) -> Job:
+    def _train(self, name: str, policy: str, data: str, task: str | None = None, minutes: float | None = None,
+               extra: list[str] | None = None) -> Job:
         p = self.p
         out = self.run_dir(name)
         steps = p.ablation_steps if minutes is not None else p.steps[policy]
-        save = max(1, steps // 2) if minutes is not None else p.save_every[policy]
+        # Each play budget is trained like the main lmp and picked on validation: its own optimum, not a fixed step.
+        save = min(p.save_every["lmp"], steps) if minutes is not None else p.save_every[policy]
 
         def command() -> list[str]:
             args = [*CLI, "train", f"--policy.type={policy}", f"--dataset.repo_id={REPO_IDS[data]}",
                     f"--dataset.root={self.data(data)}", "--dataset.video_backend=pyav", f"--output_dir={out}",
                     f"--job_name={name}", f"--steps={steps}", f"--save_freq={save}", "--eval_freq=0",
                     "--log_freq=100", f"--batch_size={p.batch_size}", "--num_workers=0", f"--seed={p.seed}",
-                    f"--policy.device={p.device}", "--wandb.enable=false", *p.policy_overrides.get(policy, [])]
+                    f"--policy.device={p.device}", "--wandb.enable=false", *p.policy_overrides.get(policy, []),
+                    *(extra or [])]
             if task is not None:
                 args += [f"--policy.task={task}", f"--dataset.episodes={episodes_of_task(self.data(data), task)}"]
             if minutes is not None:
@@ -127,7 +134,8 @@ class Study:
                 specs += [self._spec(r, list(TASKS), self._candidates(r), [0.0], p.perturbed_episodes_per_task)
                           for r in runs[1:]]
             else:
-                specs = [self._spec(name, list(TASKS), self._candidates(name), perturb(name),
+                perturbations = [0.0] if name.endswith("_paper") else perturb(name)
+                specs = [self._spec(name, list(TASKS), self._candidates(name), perturbations,
                                     p.test_episodes_per_task, record=name == "lmp")]
             spec_path.parent.mkdir(parents=True, exist_ok=True)
             spec_path.write_text(json.dumps(specs, indent=2))
@@ -154,7 +162,8 @@ class Study:
         wall = sum(s["seconds"] for s in timing["sessions"])
         from lerobot_lfp.study.report import write_report
 
-        evals = {n: json.loads(self.eval_out(n).read_text()) for n in ("lmp", "gcbc", "mtbc", "bc", "ablation")}
+        names = ["lmp", "gcbc", "mtbc", "bc", "ablation", *[f"{t}_paper" for t in self.p.paper_recipe_policies]]
+        evals = {n: json.loads(self.eval_out(n).read_text()) for n in names}
         return write_report(self, evals, analysis, wall, command)
 
 

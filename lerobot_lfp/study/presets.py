@@ -15,6 +15,14 @@ PAPER = {
 }
 
 
+# The paper's action recipe (absolute poses, one discretized logistic mixture over all 8 dims, the gripper
+# included); the same fields as configs/*_paper.json. The study trains lmp and gcbc with it beside the defaults.
+PAPER_RECIPE = ["--policy.action_space=absolute", "--policy.gripper_head=continuous",
+                "--policy.action_head=logistic_mixture", "--policy.num_mixtures=10", "--policy.num_bins=256",
+                "--policy.mixture_init_log_scale=0.0", "--policy.mixture_log_scale_min=-7.0"]
+PAPER_RECIPE_BETA = ["--policy.beta=0.01"]
+
+
 @dataclass(frozen=True)
 class Preset:
     name: str
@@ -42,6 +50,7 @@ class Preset:
     lanes: int = 2  # training/eval processes run side by side
     threads_per_lane: int = 1
     policy_overrides: dict[str, list[str]] = field(default_factory=dict)
+    paper_recipe_policies: tuple[str, ...] = ("lmp", "gcbc")  # also trained as <type>_paper with PAPER_RECIPE
     seed: int = 1000
 
     def to_dict(self) -> dict:

@@ -39,7 +39,8 @@ def _aggregate(results: list[dict], key: str) -> dict:
 def summarize(evals: dict, analysis: dict, study, wall: float, command: str) -> dict:
     p = study.p
     policies = {}
-    for name in POLICIES:
+    paper_names = [f"{t}_paper" for t in getattr(p, "paper_recipe_policies", ()) if f"{t}_paper" in evals]
+    for name in (*POLICIES, *paper_names):
         results = evals[name]
         keys = sorted({k for r in results for k in r["test"]}, key=float)
         main = _aggregate(results, f"{0.0:.2f}")
@@ -58,6 +59,14 @@ def summarize(evals: dict, analysis: dict, study, wall: float, command: str) -> 
                                     _step(r["checkpoint"])}
     ablation = dict(sorted(ablation.items(), key=lambda kv: float(kv[0])))
     lmp_retries = evals["lmp"][0]["test"][f"{0.0:.2f}"].get("retries")
+    curves = analysis["coverage"]["curves"]
+    data_minutes = {"play": curves["play"]["total_minutes"], "demos": demo_minutes}
+    budget = {  # optimizer steps each policy got, and per minute of its own data (bc: one task's demos)
+        n: {"steps": p.steps[n], "data_minutes": round(data_minutes["play" if n in ("lmp", "gcbc") else "demos"]
+                                                       / (len(TASKS) if n == "bc" else 1), 2)}
+        for n in POLICIES}
+    for b in budget.values():
+        b["steps_per_data_minute"] = round(b["steps"] / max(b["data_minutes"], 1e-9), 1)
     cov = analysis["coverage"]["comparison"]
     summary = {
         "preset": p.name, "command": command, "wall_time_s": round(wall, 1), "preset_config": p.to_dict(),
@@ -67,7 +76,7 @@ def summarize(evals: dict, analysis: dict, study, wall: float, command: str) -> 
         "policies": policies,
         "ablation": {"play_minutes": ablation, "bc_demo_minutes": round(demo_minutes, 1),
                      "bc_average": policies["bc"]["average"], "steps": p.ablation_steps},
-        "coverage": cov, "retries": lmp_retries,
+        "coverage": cov, "retries": lmp_retries, "budget": budget, "paper_recipe": paper_names,
         "demo_reset_seconds": analysis["coverage"]["curves"].get("demos_with_resets", {}).get("reset_seconds"),
         "latents_skipped": analysis["latents"].get("skipped"),
         "paper": PAPER,
@@ -173,6 +182,24 @@ def markdown(s: dict, files: dict[str, str]) -> str:
     L.append("Checkpoint steps chosen on validation: " + ", ".join(
         f"{n} {pol[n]['checkpoint_steps'] if n == 'bc' else pol[n]['checkpoint_steps'][0]}" for n in POLICIES)
         + " (bc: the set over its 18 policies).")
+    b = s.get("budget") or {}
+    if b:
+        L += ["", f"Training budget (optimizer steps, batch {p['batch_size']}; per minute of each policy's own "
+              "data, bc per task): " + ", ".join(f"{n} {v['steps']:,} ({v['steps_per_data_minute']:g}/min)"
+                                            for n, v in b.items()) + "."]
+    paper_names = s.get("paper_recipe") or []
+    if paper_names:
+        L += ["", "## The paper's recipe at this budget", "",
+              "The same policy types trained with the paper's action recipe (absolute poses, one discretized "
+              "logistic mixture over all 8 action dims with the gripper; `configs/*_paper.json`), same data, steps "
+              "and test cases, beside this project's defaults (relative actions, MSE head, binary gripper head; "
+              "`results/recipe/`).", "", "| policy | defaults | paper's recipe | paper (reported) |",
+              "|---|---|---|---|"]
+        for name in paper_names:
+            base = name.removesuffix("_paper")
+            ci = pol[name]["ci95"]
+            L.append(f"| {base} | {_pct(pol[base]['average'])} | {_pct(pol[name]['average'])} "
+                     f"({100 * ci[0]:.0f}-{100 * ci[1]:.0f}%) | {_pct(paper.get(base))} |")
     keys = sorted({k for n in POLICIES for k in pol[n]["perturbation"]}, key=float)
     L += ["", "## Perturbed starts (Fig. 6b)", "", f"![perturbation]({files['perturbation']})", "",
           f"{p['perturbed_episodes_per_task']} cases per task at each distance > 0.", "",

@@ -53,6 +53,8 @@ class LfpConfig(PreTrainedConfig):
     mixture_init_log_scale: float = 0.0  # each component's starting log scale on [-1, 1] (PixelCNN++: 0)
     mixture_init_mean_spread: float = 0.8  # starting component means evenly over (-spread, spread)
     mixture_log_scale_min: float = -7.0  # the scale floor
+    # Weight of the continuous head's loss against the gripper's cross-entropy (1: as they come).
+    continuous_loss_weight: float = 1.0
     # Gaussian noise added to the normalised state while training (calvin_agent uses 0.01).
     state_noise_std: float = 0.0
     # Run time: 0 carries the RNN state through the episode; k > 0 re-runs the RNN from a zero state over the

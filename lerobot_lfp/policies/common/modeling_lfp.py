@@ -238,7 +238,7 @@ class LfpPolicy(PreTrainedPolicy):
         task = self._task_ids(batch, b, actions.device) if self.use_task else None
         hidden, _ = self.net.rnn(self.net.policy_step_inputs(features, goal, z, task))
         continuous, gripper = self.net.codec.encode(actions, batch.get(EE_POSE))
-        nll = self._action_nll(hidden, continuous)  # (B, K)
+        nll = self.config.continuous_loss_weight * self._action_nll(hidden, continuous)  # (B, K)
         accuracy = None
         if gripper is not None:
             logit = self.net.gripper_head(hidden).squeeze(-1)

@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Rerun every recipe trial of results/recipe/README.md, two at a time (one per core), appending to
+# outputs/recipe/trials.jsonl. About 2 hours on this 2-core machine; validation cases only.
+#   bash benchmarks/recipe_all.sh            # everything
+#   bash benchmarks/recipe_all.sh bc         # only the lines whose name starts with "bc"
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export HF_HUB_OFFLINE=1 MUJOCO_GL=egl
+PY=${PY:-.venv/bin/python}
+T="$PY benchmarks/recipe_trials.py"
+G="--steps 3000 --tasks all --cases 4"
+TRIALS=(
+  # bc on 100 demos of grasp_lift, 2,000 steps, 20 validation cases
+  "bc-paper|--policy bc --steps 2000 --cases 20 --set action_space=absolute gripper_head=continuous"
+  "bc-abs-mse|--policy bc --steps 2000 --cases 20 --set action_head=mse action_space=absolute gripper_head=continuous"
+  "bc-abs-mse-s1|--policy bc --steps 2000 --cases 20 --seed 1 --set action_head=mse action_space=absolute gripper_head=continuous"
+  "bc-abs-mse-bin|--policy bc --steps 2000 --cases 20 --set action_head=mse action_space=absolute"
+  "bc-abs-mse-bin-s1|--policy bc --steps 2000 --cases 20 --seed 1 --set action_head=mse action_space=absolute"
+  "bc-rel-mse-bin|--policy bc --steps 2000 --cases 20 --set action_head=mse"
+  "bc-rel-mse-bin-s1|--policy bc --steps 2000 --cases 20 --seed 1 --set action_head=mse"
+  # gcbc / lmp on 60 minutes of play, 3,000 steps, 4 validation cases of each of the 18 tasks
+  "gcbc-paper|--policy gcbc $G --set action_space=absolute gripper_head=continuous"
+  "gcbc-abs-mix-bin|--policy gcbc $G --set action_space=absolute"
+  "gcbc-rel-mix-bin|--policy gcbc $G"
+  "gcbc-abs-mse-bin|--policy gcbc $G --set action_head=mse action_space=absolute"
+  "gcbc-rel-mse-bin-ctx|--policy gcbc $G --set action_head=mse --variants {\"rnn_context\":32} {\"rnn_context\":8}"
+  "gcbc-rel-mse-bin-lr1e-3|--policy gcbc $G --set action_head=mse optimizer_lr=0.001"
+  "gcbc-rel-mse-bin-k32-64|--policy gcbc $G --set action_head=mse kappa_low=32 kappa_high=64 --variants {\"rnn_context\":64}"
+  "lmp-rel-mse-bin|--policy lmp $G --set action_head=mse"
+  "lmp-rel-mse-bin-beta1e-3|--policy lmp $G --set action_head=mse beta=0.001"
+  "lmp-rel-mse-bin-beta1e-4|--policy lmp $G --set action_head=mse beta=0.0001"
+  # longer: 180 minutes of play, 12,000 steps, validated every 3,000
+  "gcbc-rel-mse-bin-180min-curve|--policy gcbc --play-minutes 180 --steps 12000 --tasks all --cases 4 --val-at 3000 6000 9000 --set action_head=mse"
+)
+run() { local name=${1%%|*} args=${1#*|}; echo "== $name"; $T $args --name "$name" 2>/dev/null; }
+pids=()
+for t in "${TRIALS[@]}"; do
+  [[ -n "${1:-}" && "${t%%|*}" != "$1"* ]] && continue
+  run "$t" &
+  pids+=($!)
+  if (( ${#pids[@]} == 2 )); then wait "${pids[0]}"; pids=("${pids[1]}"); fi
+done
+wait
