@@ -32,7 +32,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_env.py
 	$(BIN)/python benchmarks/playground_report.py
 
-# The paper's study: `make reproduce PRESET=state` (under 2 h on 2 CPU cores) writes results/state/.
+# The paper's study: `make reproduce PRESET=state` (sized for under 2.5 h on 2 CPU cores) writes results/state/.
 reproduce: $(STAMP)
 	$(BIN)/lerobot-lfp reproduce --preset $(PRESET)
 

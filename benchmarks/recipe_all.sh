@@ -11,7 +11,7 @@ T="$PY benchmarks/recipe_trials.py"
 G="--steps 3000 --tasks all --cases 4"
 TRIALS=(
   # bc on 100 demos of grasp_lift, 2,000 steps, 20 validation cases
-  "bc-paper|--policy bc --steps 2000 --cases 20 --set action_space=absolute gripper_head=continuous"
+  "bc-paper|--policy bc --steps 2000 --cases 20 --set action_space=absolute gripper_head=continuous action_head=logistic_mixture"
   "bc-abs-mse|--policy bc --steps 2000 --cases 20 --set action_head=mse action_space=absolute gripper_head=continuous"
   "bc-abs-mse-s1|--policy bc --steps 2000 --cases 20 --seed 1 --set action_head=mse action_space=absolute gripper_head=continuous"
   "bc-abs-mse-bin|--policy bc --steps 2000 --cases 20 --set action_head=mse action_space=absolute"
@@ -19,9 +19,9 @@ TRIALS=(
   "bc-rel-mse-bin|--policy bc --steps 2000 --cases 20 --set action_head=mse"
   "bc-rel-mse-bin-s1|--policy bc --steps 2000 --cases 20 --seed 1 --set action_head=mse"
   # gcbc / lmp on 60 minutes of play, 3,000 steps, 4 validation cases of each of the 18 tasks
-  "gcbc-paper|--policy gcbc $G --set action_space=absolute gripper_head=continuous"
-  "gcbc-abs-mix-bin|--policy gcbc $G --set action_space=absolute"
-  "gcbc-rel-mix-bin|--policy gcbc $G"
+  "gcbc-paper|--policy gcbc $G --set action_space=absolute gripper_head=continuous action_head=logistic_mixture"
+  "gcbc-abs-mix-bin|--policy gcbc $G --set action_space=absolute action_head=logistic_mixture"
+  "gcbc-rel-mix-bin|--policy gcbc $G --set action_head=logistic_mixture"
   "gcbc-abs-mse-bin|--policy gcbc $G --set action_head=mse action_space=absolute"
   "gcbc-rel-mse-bin-ctx|--policy gcbc $G --set action_head=mse --variants {\"rnn_context\":32} {\"rnn_context\":8}"
   "gcbc-rel-mse-bin-lr1e-3|--policy gcbc $G --set action_head=mse optimizer_lr=0.001"
@@ -32,6 +32,14 @@ TRIALS=(
   # longer: 180 minutes of play, 12,000 steps, validated every 3,000
   "gcbc-rel-mse-bin-180min-curve|--policy gcbc --play-minutes 180 --steps 12000 --tasks all --cases 4 --val-at 3000 6000 9000 --set action_head=mse"
 )
+# The plain-MLP references of the README (one line each, ~1 min): what 100 / 400 grasp_lift demos allow.
+MLP=(
+  "--rel 2" "--rel 2 --dims 0-7,15-21" "--rel 2 --n 400" "--rel 2 --n 400 --dims 0-7,15-21"
+  "--rel 2 --noise 0.01" "--rel 2 --noise 0.03" "--rel 2 --drop 0.1" "--rel 2 --drop 0.3"
+)
+if [[ -z "${1:-}" || "${1:-}" == mlp* ]]; then
+  for m in "${MLP[@]}"; do $PY benchmarks/mlp_reference.py $m 2>/dev/null; done
+fi
 run() { local name=${1%%|*} args=${1#*|}; echo "== $name"; $T $args --name "$name" 2>/dev/null; }
 pids=()
 for t in "${TRIALS[@]}"; do

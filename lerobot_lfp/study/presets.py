@@ -1,5 +1,5 @@
 """The sizes of one run of the study. `smoke` checks the machinery in CI, `state` fits 2 CPU cores in under
-2 hours, `pixels` is sized for one GPU."""
+2.5 hours (not yet run with these step counts), `pixels` is sized for one GPU."""
 
 from __future__ import annotations
 
@@ -69,9 +69,11 @@ PRESETS = {
     ),
     "state": Preset(
         name="state", play_minutes=180, episode_minutes=3, demos_per_task=100, random_minutes=60,
-        steps={"lmp": 7500, "gcbc": 6000, "mtbc": 3000, "bc": 600},
-        save_every={"lmp": 1500, "gcbc": 1500, "mtbc": 1500, "bc": 300},
-        ablation_minutes=(30, 60), ablation_steps=3000, val_episodes_per_task=2, test_episodes_per_task=20,
+        # Fair budgets: gcbc as many steps as lmp (they differ only by the plan); mtbc as many as lmp on half the
+        # data (90 min of demos vs 180 of play); each bc 1,500 on ~4 min of demos, 9x lmp's steps per minute.
+        steps={"lmp": 7500, "gcbc": 7500, "mtbc": 7500, "bc": 1500},
+        save_every={"lmp": 1500, "gcbc": 1500, "mtbc": 1500, "bc": 500},
+        ablation_minutes=(30, 60), ablation_steps=7500, val_episodes_per_task=2, test_episodes_per_task=20,
         perturbations=(0.0, 0.1, 0.2, 0.3, 0.4), perturbed_episodes_per_task=10,
     ),
     "pixels": Preset(

@@ -18,6 +18,8 @@ from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
 class BCConfig(LfpConfig):
     """`task`: the one task this policy was trained for (evaluation runs it there); None if not recorded."""
 
+    # Absolute actions won bc's validation trials on demos (results/recipe/: 65% vs 27.5% relative on grasp_lift).
+    action_space: str = "absolute"
     task: str | None = None
 
     def __post_init__(self) -> None:

@@ -44,8 +44,10 @@ class LfpConfig(PreTrainedConfig):
     # Gripper: a separate open/closed logit with binary cross-entropy ("binary"), or one more continuous
     # dimension of the action head ("continuous", the paper).
     gripper_head: str = "binary"
-    # Action head: PixelCNN++-style discretized logistic mixture, or a deterministic MSE head.
-    action_head: str = "logistic_mixture"
+    # Continuous head: a deterministic MSE head, or the paper's PixelCNN++-style discretized logistic mixture.
+    # The defaults (relative, binary gripper, MSE) won the validation trials of results/recipe/ for lmp and
+    # gcbc; bc and mtbc default to absolute actions, which won theirs. configs/*_paper.json keep the paper's.
+    action_head: str = "mse"
     num_mixtures: int = 10
     num_bins: int = 256
     action_sampling: str = "sample"

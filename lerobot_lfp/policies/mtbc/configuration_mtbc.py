@@ -17,5 +17,7 @@ from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
 @PreTrainedConfig.register_subclass("mtbc")
 @dataclass
 class MTBCConfig(LfpConfig):
+    # Absolute actions won bc's validation trials on the same demos (results/recipe/; mtbc not trialled apart).
+    action_space: str = "absolute"
     task_names: tuple[str, ...] = field(default_factory=lambda: tuple(TASKS))  # task id = index here
     task_embedding_dim: int = 32

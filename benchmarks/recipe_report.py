@@ -1,0 +1,64 @@
+"""Render the recipe trials (`outputs/recipe/trials.jsonl`, written by `recipe_trials.py`) into
+`results/recipe/README.md`'s `trials` table, and keep a copy of the raw rows as `results/recipe/trials.jsonl`.
+
+    .venv/bin/python benchmarks/recipe_report.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from readme_tables import update_block  # noqa: E402
+
+GRASPS = ("grasp_lift", "grasp_upright", "grasp_flat")
+
+
+def rows_of(path: Path) -> list[dict]:
+    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    latest = {}
+    for r in rows:  # a rerun of a trial replaces its earlier row
+        if r.get("name") and r["steps"] >= 100:
+            latest[r["name"]] = r
+    return list(latest.values())
+
+
+def table(rows: list[dict]) -> str:
+    lines = ["| trial | policy | data | steps | overrides | validation success | grasp_* (each) | "
+             "train loss | gripper acc. (train) | run-time variants / curve |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        v = r["val_success"]
+        n = r["cases"] * (len(v) - 1)
+        grasps = " / ".join(f"{100 * v[t]:.0f}" for t in GRASPS if t in v) or "-"
+        sets = " ".join(f"{k}={val}" for k, val in r["set"].items()) or "(defaults)"
+        last = r["last"]
+        extra = "; ".join(f"{k}: {100 * s['average']:.1f}%" for k, s in r.get("variants", {}).items())
+        curve = r.get("curve") or {}
+        if len(curve) > 1:
+            extra = "; ".join(f"{k}: {100 * s:.1f}%" for k, s in sorted(curve.items(), key=lambda kv: int(kv[0])))
+        acc = last.get("gripper_accuracy")
+        lines.append(f"| {r['name']} | {r['policy']} | {r['data']} | {r['steps']:,} | `{sets}` | "
+                     f"**{100 * v['average']:.1f}%** of {n} | {grasps} | {last['action_nll']:.3g} | "
+                     f"{'-' if acc is None else f'{acc:.3f}'} | {extra or '-'} |")
+    return "\n".join(lines)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--trials", type=Path, default=Path("outputs/recipe/trials.jsonl"))
+    p.add_argument("--out", type=Path, default=Path("results/recipe"))
+    a = p.parse_args()
+    rows = rows_of(a.trials)
+    shutil.copyfile(a.trials, a.out / "trials.jsonl")
+    update_block(a.out / "README.md", "trials", table(rows))
+    print(table(rows))
+
+
+if __name__ == "__main__":
+    main()
