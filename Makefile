@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 export HF_HUB_OFFLINE := 1
 export MUJOCO_GL ?= egl
 
-.PHONY: install demo test lint bench reproduce clean
+.PHONY: install demo test lint bench bench-learning recipe reproduce clean
 PRESET ?= smoke
 
 install: $(STAMP)
@@ -31,6 +31,15 @@ lint: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_env.py
 	$(BIN)/python benchmarks/playground_report.py
+
+# Validation success per CPU-minute at small budgets (about 25 min): the README's `learning` table.
+bench-learning: $(STAMP)
+	$(BIN)/python benchmarks/bench_learning.py
+
+# Every recipe trial of results/recipe/README.md (about 2 h), then its table.
+recipe: $(STAMP)
+	PY=$(BIN)/python bash benchmarks/recipe_all.sh
+	$(BIN)/python benchmarks/recipe_report.py
 
 # The paper's study: `make reproduce PRESET=state` (sized for under 2.5 h on 2 CPU cores) writes results/state/.
 reproduce: $(STAMP)

@@ -18,21 +18,21 @@ from lerobot_lfp.evaluation.runner import evaluate, load_policy  # noqa: E402
 
 TASK = "push_red_button"
 CASES = 6
-FLOOR = 3  # successes out of CASES on validation cases; the seeded run below is well above it
+FLOOR = 3  # of CASES validation cases; the same recipe in benchmarks/recipe_trials.py solved 6/6
 
 
 @pytest.mark.slow
 def test_small_bc_trained_briefly_clears_a_floor(tmp_path, bin_dir, subprocess_env):
     root = tmp_path / "demos"
-    collect(demo_specs([TASK], 40, seed=0, cameras=(), image_size=32), root, "t/learn", workers=2, progress=False)
+    collect(demo_specs([TASK], 50, seed=0, cameras=(), image_size=32), root, "t/learn", workers=2, progress=False)
     out = tmp_path / "run"
-    cmd = [str(bin_dir / "lerobot-lfp"), "train", "--policy.type=bc", f"--policy.task={TASK}",
-           "--policy.rnn_hidden_dim=64", "--policy.rnn_layers=1", "--policy.state_hidden_dims=[64]",
-           "--policy.device=cpu", "--policy.push_to_hub=false", "--dataset.repo_id=t/learn",
-           f"--dataset.root={root}", "--dataset.video_backend=pyav", f"--output_dir={out}", "--steps=600",
-           "--batch_size=64", "--save_freq=600", "--eval_freq=0", "--log_freq=600", "--num_workers=0", "--seed=0",
+    cmd = [str(bin_dir / "lerobot-lfp"), "train", "--policy.type=bc", f"--policy.task={TASK}", "--policy.device=cpu",
+           "--policy.push_to_hub=false", "--dataset.repo_id=t/learn",
+           f"--dataset.root={root}", "--dataset.video_backend=pyav", f"--output_dir={out}", "--steps=1000",
+           "--batch_size=64", "--save_freq=1000", "--eval_freq=0", "--log_freq=500", "--num_workers=0", "--seed=0",
            "--wandb.enable=false", "--lfp.holdout=0"]
-    proc = subprocess.run(cmd, capture_output=True, text=True, env=subprocess_env, timeout=900)
+    env = {**subprocess_env, "OMP_NUM_THREADS": "1"}  # a small GRU: one thread beats two fighting over 2 cores
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)
     assert proc.returncode == 0, proc.stderr[-3000:]
     loaded = load_policy(out / "checkpoints" / "last" / "pretrained_model", device="cpu")
     env_cfg = PlaygroundEnvConfig(task=TASK, cameras=[], split="val")
