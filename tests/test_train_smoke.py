@@ -70,14 +70,16 @@ def test_killed_training_resumes_from_last_checkpoint(datasets, tmp_path, bin_di
     time.sleep(0.5)
     child.send_signal(signal.SIGKILL)
     child.wait()
-    assert _last_step(out) >= 10
+    killed_at = _last_step(out)  # the last checkpoint before the kill: 10 or, on a fast machine, a later one
+    assert killed_at >= 10
+    target = killed_at + 20
     resumed = subprocess.run(
         [str(bin_dir / "lerobot-train"),
          f"--config_path={out}/checkpoints/last/pretrained_model/train_config.json", "--resume=true",
-         "--steps=30"], capture_output=True, text=True, env=subprocess_env, timeout=600)
+         f"--steps={target}"], capture_output=True, text=True, env=subprocess_env, timeout=600)
     assert resumed.returncode == 0, resumed.stderr[-3000:]
-    assert _last_step(out) == 30
-    assert (out / "checkpoints" / "000020").exists() and (out / "checkpoints" / "000030").exists()
+    assert _last_step(out) == target
+    assert (out / "checkpoints" / f"{killed_at + 10:06d}").exists() and (out / "checkpoints" / f"{target:06d}").exists()
 
 
 def test_accelerate_launch_two_cpu_processes(datasets, tmp_path, bin_dir, subprocess_env):
