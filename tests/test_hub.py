@@ -169,10 +169,10 @@ def _kill_when_stalled(cmd, env, stall, hub, ready=lambda: True) -> None:
     try:
         assert stall.stalled.wait(60), "the client never reached the stalled request"
         deadline, seen, quiet_since = time.time() + 60, len(hub.requests), time.time()
-        while time.time() < deadline:  # the other parallel transfers finish, and nothing new starts for 1 s
+        while time.time() < deadline:  # the other parallel transfers finish, and nothing new starts for 3 s
             if len(hub.requests) != seen or hub.in_flight > 1 or not ready():
                 seen, quiet_since = len(hub.requests), time.time()
-            elif time.time() - quiet_since > 1.0:
+            elif time.time() - quiet_since > 3.0:  # 1 s: failed 1 of 3 clean CI runs here
                 break
             time.sleep(0.05)
         child.send_signal(signal.SIGKILL)
