@@ -102,7 +102,7 @@ def train(policy, pre, windows, steps: int, batch_size: int, seed: int, log_ever
 
     cfg = policy.config
     opt_cfg = cfg.get_optimizer_preset()
-    optimizer = torch.optim.Adam(policy.parameters(), lr=opt_cfg.lr, weight_decay=opt_cfg.weight_decay)
+    optimizer = opt_cfg.build(policy.parameters())  # LeRobot's own AdamConfig, as lerobot-train builds it
     scheduler = cfg.get_scheduler_preset()
     lr_scheduler = scheduler.build(optimizer, steps) if scheduler is not None else None
     gen = torch.Generator().manual_seed(seed)
