@@ -165,14 +165,18 @@ def test_policy_round_trip_card_and_lerobot_eval(data, hub, tmp_path, bin_dir):
 
 def _kill_when_stalled(cmd, env, stall, hub, ready=lambda: True) -> None:
     """Run cmd until it hangs on the stalled request and everything else it sent is done, then SIGKILL it."""
+    # huggingface_hub resumes a download whose read times out (HF_HUB_DOWNLOAD_TIMEOUT, 10 s by default), and the
+    # resumed request is not stalled, so on a slow machine the "interrupted" pull finished. Measured: with a 1 s
+    # timeout this test fails every time. The stalled request must outlive the wait below.
+    env = {**env, "HF_HUB_DOWNLOAD_TIMEOUT": "600", "HF_HUB_ETAG_TIMEOUT": "600"}
     child = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         assert stall.stalled.wait(60), "the client never reached the stalled request"
         deadline, seen, quiet_since = time.time() + 60, len(hub.requests), time.time()
-        while time.time() < deadline:  # the other parallel transfers finish, and nothing new starts for 3 s
+        while time.time() < deadline:  # the other parallel transfers finish, and nothing new starts for 1 s
             if len(hub.requests) != seen or hub.in_flight > 1 or not ready():
                 seen, quiet_since = len(hub.requests), time.time()
-            elif time.time() - quiet_since > 3.0:  # 1 s: failed 1 of 3 clean CI runs here
+            elif time.time() - quiet_since > 1.0:
                 break
             time.sleep(0.05)
         child.send_signal(signal.SIGKILL)
