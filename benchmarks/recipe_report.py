@@ -1,5 +1,7 @@
 """Render the recipe trials (`outputs/recipe/trials.jsonl`, written by `recipe_trials.py`) into
 `results/recipe/README.md`'s `trials` table, and keep a copy of the raw rows as `results/recipe/trials.jsonl`.
+The plain goal-conditioned MLP's rows (`outputs/recipe/gc_mlp.jsonl`, `gc_mlp_reference.py`) go to the
+`gc_mlp` table and `results/recipe/gc_mlp.jsonl` the same way.
 
     .venv/bin/python benchmarks/recipe_report.py
 """
@@ -49,6 +51,28 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+GC_MLP_FIELDS = ("seed", "minutes", "goal_low", "goal_high", "steps", "batch", "hidden", "layers", "head", "chunk",
+                 "exec", "keep", "abs", "no_diff")
+GC_MLP_DEFAULTS = {"seed": 0, "head": "mse", "chunk": 1, "exec": 1, "keep": "all", "abs": False, "no_diff": False}
+
+
+def gc_mlp_table(rows: list[dict]) -> str:
+    lines = ["| run | play | goal offset | steps x batch | changes from the first row | validation success | "
+             "grasp_* (each) | buttons (each) | curve |", "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        v = r["val_success"]
+        n = r["cases"] * (len(v) - 1)
+        changes = " ".join(f"{k}={r.get(k)}" for k in GC_MLP_FIELDS
+                           if k in GC_MLP_DEFAULTS and r.get(k, GC_MLP_DEFAULTS[k]) != GC_MLP_DEFAULTS[k])
+        grasps = " / ".join(f"{100 * v[t]:.0f}" for t in GRASPS)
+        buttons = " / ".join(f"{100 * v[f'push_{c}_button']:.0f}" for c in ("red", "green", "blue"))
+        curve = "; ".join(f"{k}: {100 * s:.1f}%" for k, s in sorted(r["curve"].items(), key=lambda kv: int(kv[0])))
+        lines.append(f"| {r['name']} | {r['minutes']} min | {r['goal_low']}-{r['goal_high']} | "
+                     f"{r['steps']:,} x {r['batch']} | `{changes or '-'}` | **{100 * v['average']:.1f}%** of {n} | "
+                     f"{grasps} | {buttons} | {curve if len(r['curve']) > 1 else '-'} |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--trials", type=Path, default=Path("outputs/recipe/trials.jsonl"))
@@ -58,6 +82,11 @@ def main() -> None:
     shutil.copyfile(a.trials, a.out / "trials.jsonl")
     update_block(a.out / "README.md", "trials", table(rows))
     print(table(rows))
+    gc_mlp = a.trials.parent / "gc_mlp.jsonl"
+    if gc_mlp.exists():
+        shutil.copyfile(gc_mlp, a.out / "gc_mlp.jsonl")
+        update_block(a.out / "README.md", "gc_mlp", gc_mlp_table(rows_of(gc_mlp)))
+        print(gc_mlp_table(rows_of(gc_mlp)))
 
 
 if __name__ == "__main__":

@@ -133,10 +133,11 @@ def _eval_nll(policy, batch) -> float:
     return nll
 
 
-@pytest.mark.parametrize("kind", ["lmp", "gcbc"])
-def test_tiny_policy_overfits_a_few_windows(kind, play_root):
+@pytest.mark.parametrize("kind,network", [("lmp", "rnn"), ("gcbc", "rnn"), ("lmp", "mlp")])
+def test_tiny_policy_overfits_a_few_windows(kind, network, play_root):
     torch.manual_seed(0)
-    policy, ds = _policy(kind, play_root, "t/play", kappa_low=32, rnn_hidden_dim=64, num_bins=64)
+    policy, ds = _policy(kind, play_root, "t/play", kappa_low=32, rnn_hidden_dim=64, num_bins=64,
+                         policy_network=network, policy_mlp_dims=[64, 64])
     batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
     optimizer = torch.optim.Adam(policy.parameters(), lr=1e-3)
     first = _eval_nll(policy, batch)
@@ -172,6 +173,48 @@ def test_save_load_gives_identical_actions(kind, root_name, repo, play_root, dem
         outs.append(torch.stack([q(pol.select_action(p(dict(obs)))) for _ in range(5)]))
     torch.testing.assert_close(outs[0], outs[1])
     assert outs[0].shape == (5, 1, 8)
+
+
+@pytest.mark.parametrize("kind", ["gcbc", "bc"])
+def test_action_chunk_targets_are_the_next_actions_from_the_current_pose(kind, play_root):
+    """Entry j of step t's chunk is action t + j seen from the pose at t (scaled by j + 1), masked past kappa."""
+    from lerobot_lfp.policies.common.processor_lfp import EE_POSE
+
+    policy, ds = _policy(kind, play_root, "t/play", chunk_size=4, n_action_steps=2)
+    batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
+    kappa = torch.tensor([16, 20, 33])
+    valid = torch.ones(3, 33, dtype=torch.bool)
+    continuous, gripper, in_chunk = policy._chunk_targets(batch["action"], batch.get(EE_POSE), valid, kappa)
+    assert continuous.shape[:3] == (3, 33, 4) and gripper.shape == (3, 33, 4)
+    codec = policy.net.codec
+    pose = batch.get(EE_POSE)
+    for t, j in ((0, 0), (5, 3), (12, 2)):
+        want, want_grip = codec.encode(batch["action"][:, t + j], None if pose is None else pose[:, t], j + 1)
+        torch.testing.assert_close(continuous[:, t, j], want)
+        torch.testing.assert_close(gripper[:, t, j], want_grip)
+    assert in_chunk[0, 12, 3] and not in_chunk[0, 13, 3] and in_chunk[0, 15, 0]  # t + j < kappa = 16
+    assert not in_chunk[2, 31, 2] and in_chunk[2, 30, 2]  # the window ends at frame 32
+    loss, _ = policy.forward(batch)
+    assert torch.isfinite(loss)
+
+
+@pytest.mark.parametrize("network", ["rnn", "mlp"])
+def test_select_action_executes_n_action_steps_of_each_chunk(network, play_root):
+    policy, ds = _policy("gcbc", play_root, "t/play", chunk_size=4, n_action_steps=3, policy_network=network)
+    pre, _ = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
+    obs = {"observation.state": ds[5]["observation.state"][None],
+           "observation.robot_state": {"goal_state": ds[40]["observation.state"][None]}, "task": ["play"]}
+    policy.reset()
+    got = [policy.select_action(pre(dict(obs))) for _ in range(4)]
+    policy.reset()
+    chunks = [policy.predict_action_chunk(pre(dict(obs))) for _ in range(4)]  # the RNN steps on every call
+    assert chunks[0].shape == (1, 4, 8)
+    for i, want in enumerate([chunks[0][:, 0], chunks[0][:, 1], chunks[0][:, 2], chunks[3][:, 0]]):
+        torch.testing.assert_close(got[i], want)
+    with pytest.raises(ValueError, match="need 1 <= n_action_steps <= chunk_size, got n_action_steps=5"):
+        PreTrainedConfig.get_choice_class("gcbc")(chunk_size=4, n_action_steps=5)
+    with pytest.raises(ValueError, match="policy_network 'lstm' is not one of"):
+        PreTrainedConfig.get_choice_class("gcbc")(policy_network="lstm")
 
 
 def test_bad_input_errors(play_root, tmp_path):

@@ -91,21 +91,27 @@ class ActionCodec:
         base = 6 if self.relative else (GRIPPER if binary_gripper else action_dim)
         self.continuous_dim = base + (1 if self.relative and not binary_gripper else 0)
 
-    def encode(self, action: Tensor, ee_pose: Tensor | None) -> tuple[Tensor, Tensor | None]:
-        """Absolute (normalised if the codec is absolute) actions -> (continuous targets, gripper 0/1 or None)."""
+    def encode(self, action: Tensor, ee_pose: Tensor | None, reach: Tensor | float = 1.0
+               ) -> tuple[Tensor, Tensor | None]:
+        """Absolute (normalised if the codec is absolute) actions -> (continuous targets, gripper 0/1 or None).
+
+        `reach` (broadcast against (..., 1)) multiplies the relative scales: an action j steps ahead of
+        `ee_pose` (action chunks) is scaled by j + 1.
+        """
         gripper = (action[..., GRIPPER] > self._gripper_threshold).float() if self.binary_gripper else None
         if not self.relative:
             return (action[..., :GRIPPER] if self.binary_gripper else action), gripper
         if ee_pose is None:
             raise ValueError("relative actions need the raw end-effector pose (observation.ee_pose)")
-        dpos = (action[..., EE_POSITION] - ee_pose[..., EE_POSITION]) / self.position_scale
+        dpos = (action[..., EE_POSITION] - ee_pose[..., EE_POSITION]) / (self.position_scale * reach)
         delta = quat_mul(normalize_quat(action[..., EE_QUAT]), quat_conj(normalize_quat(ee_pose[..., EE_QUAT])))
-        drot = quat_to_rotvec(delta) / self.rotation_scale
+        drot = quat_to_rotvec(delta) / (self.rotation_scale * reach)
         parts = [dpos, drot] + ([] if self.binary_gripper else [action[..., GRIPPER:] * 2 - 1])
         return torch.cat(parts, dim=-1).clamp(-1.0, 1.0), gripper
 
-    def decode(self, continuous: Tensor, gripper_logit: Tensor | None, ee_pose: Tensor | None) -> Tensor:
-        """Network outputs -> the action in the space the postprocessor expects (absolute)."""
+    def decode(self, continuous: Tensor, gripper_logit: Tensor | None, ee_pose: Tensor | None,
+               reach: Tensor | float = 1.0) -> Tensor:
+        """Network outputs -> the action in the space the postprocessor expects (absolute); `reach` as in encode."""
         if not self.relative:
             if gripper_logit is None:
                 return continuous
@@ -113,8 +119,9 @@ class ActionCodec:
         if ee_pose is None:
             raise ValueError("relative actions need the raw end-effector pose (observation.ee_pose)")
         c = continuous.clamp(-1.0, 1.0)
-        pos = ee_pose[..., EE_POSITION] + c[..., 0:3] * self.position_scale
-        quat = quat_mul(rotvec_to_quat(c[..., 3:6] * self.rotation_scale), normalize_quat(ee_pose[..., EE_QUAT]))
+        pos = ee_pose[..., EE_POSITION] + c[..., 0:3] * (self.position_scale * reach)
+        quat = quat_mul(rotvec_to_quat(c[..., 3:6] * (self.rotation_scale * reach)),
+                        normalize_quat(ee_pose[..., EE_QUAT]))
         grip = self._gripper_value(gripper_logit) if gripper_logit is not None else (c[..., 6:7] + 1) / 2
         return torch.cat([pos, quat, grip], dim=-1)
 

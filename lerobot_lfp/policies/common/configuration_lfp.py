@@ -18,6 +18,7 @@ ACTION_HEADS = ("logistic_mixture", "mse")
 ACTION_SAMPLING = ("sample", "mode")
 ACTION_SPACES = ("absolute", "relative")
 GRIPPER_HEADS = ("binary", "continuous")
+POLICY_NETWORKS = ("rnn", "mlp")
 
 
 @dataclass
@@ -33,9 +34,12 @@ class LfpConfig(PreTrainedConfig):
     state_hidden_dims: tuple[int, ...] = (256, 256)
     state_embedding_dim: int = 64
     image_embedding_dim: int = 64
-    # The RNN policy.
+    # The policy network: "rnn" (the paper's GRU over the window) or "mlp" (each step from its own inputs:
+    # observation features, goal, plan; no memory), whose hidden widths are `policy_mlp_dims`.
+    policy_network: str = "rnn"
     rnn_hidden_dim: int = 256
     rnn_layers: int = 2
+    policy_mlp_dims: tuple[int, ...] = (512, 512)
     # What the network predicts (`action_codec`): "absolute" poses as the env takes them (the paper), or
     # "relative" offsets from the current end-effector pose, scaled by these metres / radians to [-1, 1].
     action_space: str = "relative"
@@ -59,6 +63,12 @@ class LfpConfig(PreTrainedConfig):
     continuous_loss_weight: float = 1.0
     # Gaussian noise added to the normalised state while training (calvin_agent uses 0.01).
     state_noise_std: float = 0.0
+    # Action chunks (as ACT's): each step predicts its next `chunk_size` actions (relative ones are offsets from
+    # that step's pose, entry j scaled by (j + 1) times the relative scales, the controller's reach in j + 1
+    # steps); at run time the policy executes `n_action_steps` of each chunk before using a new one (the RNN
+    # still sees every observation). 1 / 1: one action a step (the paper).
+    chunk_size: int = 1
+    n_action_steps: int = 1
     # Run time: 0 carries the RNN state through the episode; k > 0 re-runs the RNN from a zero state over the
     # last k steps at every step, the context length it was trained on.
     rnn_context: int = 0
@@ -85,6 +95,8 @@ class LfpConfig(PreTrainedConfig):
             raise ValueError(f"action_head {self.action_head!r} is not one of {ACTION_HEADS}")
         if self.action_sampling not in ACTION_SAMPLING:
             raise ValueError(f"action_sampling {self.action_sampling!r} is not one of {ACTION_SAMPLING}")
+        if self.policy_network not in POLICY_NETWORKS:
+            raise ValueError(f"policy_network {self.policy_network!r} is not one of {POLICY_NETWORKS}")
         if self.action_space not in ACTION_SPACES:
             raise ValueError(f"action_space {self.action_space!r} is not one of {ACTION_SPACES}")
         if self.gripper_head not in GRIPPER_HEADS:
@@ -97,6 +109,9 @@ class LfpConfig(PreTrainedConfig):
         if self.state_noise_std < 0 or self.rnn_context < 0:
             raise ValueError(f"need state_noise_std >= 0 and rnn_context >= 0, got {self.state_noise_std}, "
                              f"{self.rnn_context}")
+        if not 1 <= self.n_action_steps <= self.chunk_size:
+            raise ValueError(f"need 1 <= n_action_steps <= chunk_size, got n_action_steps={self.n_action_steps}, "
+                             f"chunk_size={self.chunk_size}")
         if self.action_space == "relative":
             # The policy turns raw absolute actions into offsets itself (`action_codec`), so the normalizer
             # must leave actions in metres: the codec's fixed scales replace min-max.

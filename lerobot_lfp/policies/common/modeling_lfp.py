@@ -7,7 +7,9 @@ by a sampler (`InMemoryWindows`): its kappa is its unpadded length. A window wit
 loader) gets kappa ~ U{kappa_low..kappa_high} drawn here. Frame kappa - 1 is the hindsight goal and steps
 past kappa are masked out of the loss. At run time the goal arrives stacked as a second frame onto the state
 and each camera (see `processor_lfp.StackGoalProcessorStep`). What the head predicts (absolute or relative
-actions, the gripper as a binary logit or not) is `action_codec`'s business.
+actions, the gripper as a binary logit or not) is `action_codec`'s business. With `chunk_size` H > 1 every step
+predicts its next H actions (ACT's action chunks, each seen from that step's pose), and at run time the policy
+executes `n_action_steps` of a chunk before taking the next one.
 """
 
 from __future__ import annotations
@@ -96,6 +98,19 @@ def make_codec(config: LfpConfig) -> ActionCodec:
                        config.relative_rotation_scale, config.action_dim)
 
 
+class StepwiseMLP(nn.Module):
+    """The memoryless policy network: the same MLP at every step, called like a GRU (outputs, state=None)."""
+
+    def __init__(self, input_dim: int, hidden_dims: tuple[int, ...]) -> None:
+        super().__init__()
+        if not hidden_dims:
+            raise ValueError("policy_mlp_dims must name at least one hidden layer, got ()")
+        self.mlp = nn.Sequential(MLP(input_dim, hidden_dims[:-1], hidden_dims[-1]), nn.ReLU())
+
+    def forward(self, x: Tensor, state: None = None) -> tuple[Tensor, None]:
+        return self.mlp(x), None
+
+
 class SequencePolicyNet(nn.Module):
     """Perception encoders + (plan recognition, plan proposal) + RNN policy + action head."""
 
@@ -120,17 +135,22 @@ class SequencePolicyNet(nn.Module):
         if num_tasks:
             self.task_embedding = nn.Embedding(num_tasks, config.task_embedding_dim)
             cond += config.task_embedding_dim
-        self.rnn = nn.GRU(e + cond, config.rnn_hidden_dim, num_layers=config.rnn_layers, batch_first=True)
+        if config.policy_network == "mlp":
+            self.rnn = StepwiseMLP(e + cond, config.policy_mlp_dims)
+            width = config.policy_mlp_dims[-1]
+        else:
+            self.rnn = nn.GRU(e + cond, config.rnn_hidden_dim, num_layers=config.rnn_layers, batch_first=True)
+            width = config.rnn_hidden_dim
         self.codec = make_codec(config)
-        c = self.codec.continuous_dim
+        c = self.codec.continuous_dim * config.chunk_size  # a chunk's entries side by side
         if config.action_head == "logistic_mixture":
-            self.head = LogisticMixtureHead(config.rnn_hidden_dim, c, config.num_mixtures, config.num_bins,
+            self.head = LogisticMixtureHead(width, c, config.num_mixtures, config.num_bins,
                                             log_scale_min=config.mixture_log_scale_min,
                                             init_log_scale=config.mixture_init_log_scale,
                                             init_mean_spread=config.mixture_init_mean_spread)
         else:
-            self.head = nn.Linear(config.rnn_hidden_dim, c)
-        self.gripper_head = nn.Linear(config.rnn_hidden_dim, 1) if self.codec.binary_gripper else None
+            self.head = nn.Linear(width, c)
+        self.gripper_head = nn.Linear(width, config.chunk_size) if self.codec.binary_gripper else None
 
     # ----- pieces ----------------------------------------------------------------------------------
     def encode(self, state: Tensor, images: dict[str, Tensor]) -> Tensor:
@@ -184,6 +204,7 @@ class LfpPolicy(PreTrainedPolicy):
         self._context: Tensor | None = None
         self._plan: Tensor | None = None
         self._steps = 0
+        self._queue: list[Tensor] = []
         # The latest re-plan ({"step", "z", "mean", "std"}), kept for the rerun recorder (`lerobot_lfp.viz`).
         self.last_plan: dict[str, Tensor | int] | None = None
 
@@ -237,22 +258,44 @@ class LfpPolicy(PreTrainedPolicy):
                 z = mu_q + log_std_q.exp() * torch.randn_like(mu_q) if self.training else mu_q
         task = self._task_ids(batch, b, actions.device) if self.use_task else None
         hidden, _ = self.net.rnn(self.net.policy_step_inputs(features, goal, z, task))
-        continuous, gripper = self.net.codec.encode(actions, batch.get(EE_POSE))
-        nll = self.config.continuous_loss_weight * self._action_nll(hidden, continuous)  # (B, K)
+        continuous, gripper, in_chunk = self._chunk_targets(actions, batch.get(EE_POSE), valid, kappa)
+        nll = self.config.continuous_loss_weight * self._action_nll(hidden, continuous)  # (B, K, H)
         accuracy = None
         if gripper is not None:
-            logit = self.net.gripper_head(hidden).squeeze(-1)
+            logit = self.net.gripper_head(hidden)  # (B, K, H)
             nll = nll + nn.functional.binary_cross_entropy_with_logits(logit, gripper, reduction="none")
-            hits = ((logit > 0).float() == gripper).float()
+            hits = ((logit[..., 0] > 0).float() == gripper[..., 0]).float()  # the next action's
             accuracy = (hits * mask).sum(1) / mask.sum(1).clamp(min=1)
-        per_window = (nll * mask).sum(1) / mask.sum(1).clamp(min=1)
+        weight = (mask[..., None] & in_chunk).float()  # each action of each chunk counts once
+        per_window = (nll * weight).sum((1, 2)) / weight.sum((1, 2)).clamp(min=1)
         return {"action_loss": per_window, "kappa": kappa, "kl": kl, "gripper_accuracy": accuracy}
+
+    def _chunk_targets(self, actions: Tensor, ee_pose: Tensor | None, valid: Tensor, kappa: Tensor
+                       ) -> tuple[Tensor, Tensor | None, Tensor]:
+        """Targets of every step's chunk: (B, K, H, c), gripper (B, K, H) or None, and (B, K, H) True where the
+        action j steps ahead lies inside the window's kappa steps and is not padding."""
+        b, k = actions.shape[:2]
+        h = self.config.chunk_size
+        ahead = torch.arange(k, device=actions.device)[:, None] + torch.arange(h, device=actions.device)  # (K, H)
+        index = ahead.clamp(max=k - 1)
+        in_chunk = (ahead < k) & valid[:, index] & (ahead[None] < kappa[:, None, None])
+        pose = None if ee_pose is None else ee_pose[:, :, None, :].expand(-1, -1, h, -1)
+        reach = torch.arange(1, h + 1, device=actions.device, dtype=actions.dtype)[:, None]
+        continuous, gripper = self.net.codec.encode(actions[:, index], pose, reach)
+        return continuous, gripper, in_chunk
 
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor]) -> Tensor:
-        """One action for the current step; the RNN state carries over until `reset()`."""
+        """One action for the current step; the RNN state carries over until `reset()`.
+
+        The RNN steps on every observation; a new chunk's first `n_action_steps` actions are queued whenever
+        the queue is empty (1 / 1: a fresh action every step).
+        """
         self.eval()
-        return self.predict_action_chunk(batch)[:, 0]
+        chunk = self.predict_action_chunk(batch)
+        if not self._queue:
+            self._queue = list(chunk[:, : self.config.n_action_steps].unbind(1))
+        return self._queue.pop(0)
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
@@ -285,7 +328,7 @@ class LfpPolicy(PreTrainedPolicy):
         ee_pose = batch.get(EE_POSE)
         if ee_pose is not None and ee_pose.dim() == 3:  # (B, 2, 7) with the goal stacked on
             ee_pose = ee_pose[:, 0]
-        return self._decode(hidden, None if ee_pose is None else ee_pose[:, None])  # (B, 1, A)
+        return self._decode(hidden, None if ee_pose is None else ee_pose[:, None])  # (B, chunk_size, A)
 
     def _rnn_step(self, inputs: Tensor) -> Tensor:
         """One run-time RNN step: carry the state, or re-run over the last `rnn_context` steps from zero."""
@@ -354,18 +397,24 @@ class LfpPolicy(PreTrainedPolicy):
         return torch.tensor([names.index(t) for t in tasks], device=device)
 
     def _action_nll(self, hidden: Tensor, targets: Tensor) -> Tensor:
-        """(B, K) loss of the continuous head against the codec's targets."""
+        """(B, K, H) loss of the continuous head against the codec's chunk targets (B, K, H, c)."""
+        shape = targets.shape
         if self.config.action_head == "logistic_mixture":
             params = self.net.head(hidden)
-            return -discretized_logistic_mixture_log_prob(params, targets, self.config.num_bins).sum(-1)
-        return ((self.net.head(hidden) - targets) ** 2).sum(-1)
+            log_prob = discretized_logistic_mixture_log_prob(params, targets.flatten(-2), self.config.num_bins)
+            return -log_prob.view(shape).sum(-1)
+        return ((self.net.head(hidden).view(shape) - targets) ** 2).sum(-1)
 
     def _decode(self, hidden: Tensor, ee_pose: Tensor | None) -> Tensor:
+        """hidden (B, 1, hidden) and the current pose (B, 1, 7) -> the chunk's actions (B, chunk_size, A)."""
+        b, h = hidden.shape[0], self.config.chunk_size
         if self.config.action_head != "logistic_mixture":
             continuous = self.net.head(hidden)
         else:
             params = self.net.head(hidden)
             continuous = (sample(params, temperature=self.config.sampling_temperature)
                           if self.config.action_sampling == "sample" else mode(params))
-        logit = self.net.gripper_head(hidden) if self.net.gripper_head is not None else None
-        return self.net.codec.decode(continuous, logit, ee_pose)
+        continuous = continuous.reshape(b, h, -1)
+        logit = self.net.gripper_head(hidden).reshape(b, h, 1) if self.net.gripper_head is not None else None
+        reach = torch.arange(1, h + 1, device=hidden.device, dtype=hidden.dtype)[:, None]
+        return self.net.codec.decode(continuous, logit, ee_pose, reach)

@@ -1,0 +1,215 @@
+"""The simple reference on play: a plain goal-conditioned MLP (Play-GCBC without the RNN), trained in minutes.
+
+What play data allows before any recipe. Each sample is one frame t of a play session, a hindsight goal
+frame t + d (d ~ U{goal_low..goal_high}, inside the session) and the operator's action at t, as an offset
+from the current end-effector pose (position and world-frame rotation vector) plus the open/closed gripper.
+Inputs: [state, goal, goal - state], standardised. 2 x `--hidden` ReLU MLP, MSE on the standardised pose
+offsets, cross-entropy on the gripper, Adam. Scored by rolling it out on validation cases of all 18 tasks
+in the plain gymnasium env (seed s: task s % 18). Not a policy type: a yardstick.
+
+    .venv/bin/python benchmarks/gc_mlp_reference.py --minutes 60 --goal-low 16 --goal-high 32
+    .venv/bin/python benchmarks/gc_mlp_reference.py --minutes 180 --goal-low 1 --goal-high 200 --steps 20000
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from mlp_reference import parse_dims  # noqa: E402
+from recipe_trials import simulate  # noqa: E402
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--minutes", type=int, default=60)
+    p.add_argument("--goal-low", type=int, default=16)
+    p.add_argument("--goal-high", type=int, default=32)
+    p.add_argument("--steps", type=int, default=10000)
+    p.add_argument("--batch", type=int, default=256)
+    p.add_argument("--hidden", type=int, default=512)
+    p.add_argument("--layers", type=int, default=2)
+    p.add_argument("--lr", type=float, default=1e-3)
+    p.add_argument("--cases", type=int, default=4, help="validation cases per task")
+    p.add_argument("--val-at", nargs="*", type=int, default=[])
+    p.add_argument("--abs", action="store_true", help="absolute pose targets instead of offsets")
+    p.add_argument("--no-diff", action="store_true", help="inputs [state, goal] without goal - state")
+    p.add_argument("--head", default="mse", choices=["mse", "bins"],
+                   help="bins: each pose dim a categorical over --bins bins of [-3, 3] std, cross-entropy, argmax")
+    p.add_argument("--bins", type=int, default=32)
+    p.add_argument("--trace", default="", help="also roll out these tasks' first case and print the hand, "
+                   "block and gripper every 10 steps, e.g. grasp_lift,push_red_button")
+    p.add_argument("--chunk", type=int, default=1, help="predict this many future actions (relative to the "
+                   "current pose); MSE head only")
+    p.add_argument("--exec", type=int, default=1, help="run-time: execute this many of each chunk before re-querying")
+    p.add_argument("--keep", default="all", help="state dims fed in (state and goal), e.g. 0-7,15-29")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--name", default="")
+    p.add_argument("--log", default="outputs/recipe/gc_mlp.jsonl")
+    a = p.parse_args()
+
+    import torch
+    from scipy.spatial.transform import Rotation
+    from torch import nn
+
+    from lerobot_lfp.envs.controller import ACTION_HIGH, ACTION_LOW
+    from lerobot_lfp.envs.playground_env import PlaygroundEnv
+    from lerobot_lfp.envs.tasks import TASKS
+
+    torch.set_num_threads(1)
+    torch.manual_seed(a.seed)
+    rng = np.random.default_rng(a.seed)
+    states, actions = simulate("play", a.minutes, 0)
+    lengths = np.array([len(s) for s in states])
+    starts = np.concatenate([[0], np.cumsum(lengths)[:-1]])
+    s_all, a_all = np.concatenate(states), np.concatenate(actions)
+
+    def rot(q):
+        return Rotation.from_quat(np.asarray(q)[..., [1, 2, 3, 0]])
+
+    def targets(s: np.ndarray, act: np.ndarray) -> np.ndarray:
+        if a.abs:
+            return act[:, :7]
+        rv = (rot(act[:, 3:7]) * rot(s[:, 3:7]).inv()).as_rotvec()
+        return np.concatenate([act[:, :3] - s[:, :3], rv], 1)
+
+    keep = parse_dims(a.keep)
+
+    def features(s: np.ndarray, g: np.ndarray) -> np.ndarray:
+        s, g = s[..., keep], g[..., keep]
+        return np.concatenate([s, g] if a.no_diff else [s, g, g - s], -1)
+
+    y_all = targets(s_all, a_all).astype(np.float32)
+    # Every frame with at least goal_low frames after it in its session can be a sample.
+    episode_of = np.repeat(np.arange(len(lengths)), lengths)
+    end_of = (starts + lengths)[episode_of]
+    if a.chunk > 1 and (a.abs or a.head != "mse"):
+        raise SystemExit("--chunk > 1 needs relative MSE targets")
+    ahead = [np.minimum(np.arange(len(s_all)) + j, end_of - 1) for j in range(a.chunk)]  # frame t+j, clamped
+    y_chunk = np.stack([targets(s_all, a_all[i]) for i in ahead], 1).astype(np.float32)  # (N, H, na)
+    grip_all = np.stack([a_all[i, 7] > 0.5 for i in ahead], 1).astype(np.float32)  # (N, H)
+    usable = np.flatnonzero(end_of - np.arange(len(s_all)) > a.goal_low)
+    probe_t = rng.choice(usable, 20000)
+    probe_g = np.minimum(probe_t + rng.integers(a.goal_low, a.goal_high + 1, len(probe_t)), end_of[probe_t] - 1)
+    x_probe = features(s_all[probe_t], s_all[probe_g])
+    xm, xs = x_probe.mean(0), x_probe.std(0) + 1e-3
+    ym, ys = y_all.mean(0), y_all.std(0) + 1e-3
+    st = torch.tensor(s_all)
+    yt = torch.tensor((y_chunk - ym) / ys)
+    gt = torch.tensor(grip_all)
+    xm_t, xs_t = torch.tensor(xm, dtype=torch.float32), torch.tensor(xs, dtype=torch.float32)
+
+    dims = [features(s_all[:1], s_all[:1]).shape[1]] + [a.hidden] * a.layers
+    layers: list[nn.Module] = []
+    for i, o in zip(dims[:-1], dims[1:], strict=True):
+        layers += [nn.Linear(i, o), nn.ReLU()]
+    na = 7 if a.abs else 6  # continuous outputs; one more for the gripper's logit
+    width = na * a.bins if a.head == "bins" else na
+    net = nn.Sequential(*layers, nn.Linear(dims[-1], a.chunk * (width + 1)))
+    centers = torch.linspace(-3, 3, a.bins)
+
+    def pose_loss(out, y):
+        if a.head == "mse":
+            return ((out - y) ** 2).mean()
+        labels = torch.bucketize(y.clamp(-3, 3), (centers[1:] + centers[:-1]) / 2)
+        return nn.functional.cross_entropy(out.reshape(-1, a.bins), labels.reshape(-1)) * 0.1
+
+    def pose_of(out):
+        return out if a.head == "mse" else centers[out.reshape(*out.shape[:-1], na, a.bins).argmax(-1)]
+    opt = torch.optim.Adam(net.parameters(), a.lr)
+
+    env = PlaygroundEnv(task="all", cameras=(), split="val")
+
+    last_reach: dict[str, float] = {}
+
+    def query(state: np.ndarray, goal: np.ndarray) -> list[np.ndarray]:
+        """The chunk of absolute env actions the net proposes from this state towards this goal."""
+        f = (features(state, goal) - xm) / xs
+        with torch.no_grad():
+            o = net(torch.tensor(f, dtype=torch.float32)[None])[0].reshape(a.chunk, -1).numpy()
+        out = []
+        for row in o:
+            pred = pose_of(torch.as_tensor(row[:-1])).numpy() * ys + ym
+            act = np.empty(8, np.float32)
+            if a.abs:
+                act[:7] = pred
+            else:
+                act[:3] = state[:3] + pred[:3]
+                act[3:7] = (Rotation.from_rotvec(pred[3:6]) * rot(state[3:7])).as_quat()[[3, 0, 1, 2]]
+            act[7] = float(row[-1] > 0)
+            out.append(act)
+        return out
+
+    def validate(seeds: list[int] | None = None, trace: bool = False) -> dict:
+        net.eval()
+        per_task: dict[str, list[float]] = {t: [] for t in TASKS}
+        reach: dict[str, list[float]] = {t: [] for t in TASKS}  # closest the hand came to the goal's hand, m
+        for seed in range(len(TASKS) * a.cases) if seeds is None else seeds:
+            obs, _ = env.reset(seed=seed)
+            goal = obs["robot_state"]["goal_state"]
+            if trace:
+                print(f"{TASKS[seed % len(TASKS)]} case {seed // len(TASKS)}: goal hand {np.round(goal[:3], 3)} "
+                      f"block {np.round(goal[15:18], 3)} gripper {goal[7]:.3f}")
+            ok, closest, plan = False, np.inf, []
+            for step in range(300):
+                if trace and step % 10 == 0:
+                    s_ = obs["agent_pos"]
+                    print(f"  {step:3d} hand {np.round(s_[:3], 3)} block {np.round(s_[15:18], 3)} "
+                          f"gripper {s_[7]:.3f}")
+                closest = min(closest, float(np.linalg.norm(obs["agent_pos"][:3] - goal[:3])))
+                if not plan:
+                    plan = query(obs["agent_pos"], goal)[: a.exec]
+                obs, _, terminated, _, _ = env.step(np.clip(plan.pop(0), ACTION_LOW, ACTION_HIGH))
+                if terminated:
+                    ok = True
+                    break
+            per_task[TASKS[seed % len(TASKS)]].append(float(ok))
+            reach[TASKS[seed % len(TASKS)]].append(closest)
+        net.train()
+        out = {t: float(np.mean(v)) for t, v in per_task.items()}
+        out["average"] = float(np.mean(list(out.values())))
+        last_reach.clear()
+        last_reach.update({t: round(float(np.mean(v)), 3) for t, v in reach.items()})
+        return out
+
+    curve, t0 = {}, time.time()
+    gen = np.random.default_rng(a.seed + 1)
+    for step in range(1, a.steps + 1):
+        t = torch.as_tensor(gen.choice(usable, a.batch))
+        end = torch.as_tensor(end_of[t.numpy()])
+        g = torch.minimum(t + torch.as_tensor(gen.integers(a.goal_low, a.goal_high + 1, a.batch)), end - 1)
+        s, goal = st[t][:, keep], st[g][:, keep]
+        x = (torch.cat([s, goal] if a.no_diff else [s, goal, goal - s], -1) - xm_t) / xs_t
+        out = net(x).reshape(a.batch, a.chunk, -1)
+        loss = pose_loss(out[..., :-1], yt[t]) + nn.functional.binary_cross_entropy_with_logits(out[..., -1], gt[t])
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        if step in a.val_at and step != a.steps:
+            curve[step] = validate()["average"]
+            print(f"  step {step}: {100 * curve[step]:.1f}% (loss {loss.item():.4f}, {time.time() - t0:.0f} s)",
+                  flush=True)
+    train_s = time.time() - t0
+    if a.trace:
+        validate([TASKS.index(t) for t in a.trace.split(",")], trace=True)
+    result = validate()
+    curve[a.steps] = result["average"]
+    row = {"name": a.name, **{k: v for k, v in vars(a).items() if k not in ("log", "name", "val_at")},
+           "val_success": result, "closest_hand_to_goal_m": last_reach, "curve": curve,
+           "loss": loss.item(), "train_s": round(train_s, 1)}
+    Path(a.log).parent.mkdir(parents=True, exist_ok=True)
+    with open(a.log, "a") as f:
+        f.write(json.dumps(row) + "\n")
+    print(json.dumps({k: row[k] for k in ("name", "minutes", "goal_low", "goal_high", "steps", "curve")}),
+          " ".join(f"{k}={v:.2f}" for k, v in result.items()), flush=True)
+
+
+if __name__ == "__main__":
+    main()
