@@ -49,6 +49,8 @@ def main() -> None:
     p.add_argument("--chunk", type=int, default=1, help="predict this many future actions (relative to the "
                    "current pose); MSE head only")
     p.add_argument("--exec", type=int, default=1, help="run-time: execute this many of each chunk before re-querying")
+    p.add_argument("--fixed-scale", action="store_true",
+                   help="targets over the policies' fixed relative scales (5 cm, 0.35 rad), not standardised")
     p.add_argument("--keep", default="all", help="state dims fed in (state and goal), e.g. 0-7,15-29")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--name", default="")
@@ -101,6 +103,8 @@ def main() -> None:
     x_probe = features(s_all[probe_t], s_all[probe_g])
     xm, xs = x_probe.mean(0), x_probe.std(0) + 1e-3
     ym, ys = y_all.mean(0), y_all.std(0) + 1e-3
+    if a.fixed_scale:
+        ym, ys = np.zeros(6, np.float32), np.array([0.05] * 3 + [0.35] * 3, np.float32)
     st = torch.tensor(s_all)
     yt = torch.tensor((y_chunk - ym) / ys)
     gt = torch.tensor(grip_all)

@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
 # Rerun every recipe trial of results/recipe/README.md, two at a time (one per core), appending to
-# outputs/recipe/trials.jsonl. About 2 hours on this 2-core machine; validation cases only.
+# outputs/recipe/trials.jsonl (and gc_mlp.jsonl). About 4 hours on this 2-core machine; validation cases only.
 #   bash benchmarks/recipe_all.sh            # everything
-#   bash benchmarks/recipe_all.sh bc         # only the lines whose name starts with "bc"
+#   bash benchmarks/recipe_all.sh bc         # only the lines whose name starts with "bc" (gcmlp: the play MLPs)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export HF_HUB_OFFLINE=1 MUJOCO_GL=egl
 PY=${PY:-.venv/bin/python}
 T="$PY benchmarks/recipe_trials.py"
 G="--steps 3000 --tasks all --cases 4"
+R="chunk_size=16 n_action_steps=16 kappa_low=17 min_goal_offset=16 goal_state_difference=true"
 TRIALS=(
   # bc on 100 demos of grasp_lift, 2,000 steps, 20 validation cases
   "bc-paper|--policy bc --steps 2000 --cases 20 --set action_space=absolute gripper_head=continuous action_head=logistic_mixture"
@@ -31,6 +32,19 @@ TRIALS=(
   "lmp-rel-mse-bin-beta1e-4|--policy lmp $G --set action_head=mse beta=0.0001"
   # longer: 180 minutes of play, 12,000 steps, validated every 3,000
   "gcbc-rel-mse-bin-180min-curve|--policy gcbc --play-minutes 180 --steps 12000 --tasks all --cases 4 --val-at 3000 6000 9000 --set action_head=mse"
+  # action chunks, the MLP policy network, goals at least 16 steps ahead, goal - state (session 2)
+  "gcbc-rel-mse-bin-chunk8|--policy gcbc $G --set chunk_size=8 n_action_steps=8"
+  "gcbc-rel-mse-bin-chunk16|--policy gcbc --steps 6000 --val-at 3000 --tasks all --cases 4 --set chunk_size=16 n_action_steps=16"
+  "gcbc-mlp|--policy gcbc $G --set policy_network=mlp"
+  "gcbc-mlp-chunk16|--policy gcbc --steps 6000 --val-at 3000 --tasks all --cases 4 --set policy_network=mlp chunk_size=16 n_action_steps=16"
+  "gcbc-mlp-chunk16-lr1e-3|--policy gcbc $G --set policy_network=mlp chunk_size=16 n_action_steps=16 optimizer_lr=0.001"
+  "gcbc-mlp-chunk16-off16|--policy gcbc $G --set policy_network=mlp chunk_size=16 n_action_steps=16 kappa_low=17 min_goal_offset=16"
+  "gcbc-rnn-chunk16-off16|--policy gcbc $G --set chunk_size=16 n_action_steps=16 kappa_low=17 min_goal_offset=16"
+  "gcbc-mlp-chunk16-off16-diff|--policy gcbc $G --set policy_network=mlp $R"
+  "gcbc-rnn-chunk16-off16-diff|--policy gcbc $G --set $R"
+  "gcbc-mlp-chunk16-off16-diff-s1-curve|--policy gcbc --steps 9000 --val-at 3000 6000 --tasks all --cases 4 --seed 1 --set policy_network=mlp $R"
+  "gcbc-mlp-recipe-lr1e-3-c8|--policy gcbc --steps 6000 --val-at 3000 --tasks all --cases 8 --set policy_network=mlp $R optimizer_lr=0.001"
+  "gcbc-mlp-recipe-lr1e-3-emb256-c8|--policy gcbc --steps 6000 --val-at 3000 --tasks all --cases 8 --set policy_network=mlp $R optimizer_lr=0.001 state_embedding_dim=256"
 )
 # The plain-MLP references of the README (one line each, ~1 min): what 100 / 400 grasp_lift demos allow.
 MLP=(
@@ -39,6 +53,25 @@ MLP=(
 )
 if [[ -z "${1:-}" || "${1:-}" == mlp* ]]; then
   for m in "${MLP[@]}"; do $PY benchmarks/mlp_reference.py $m 2>/dev/null; done
+fi
+# The goal-conditioned MLP references on play (gc_mlp_reference.py, 3-5 min each): "name|arguments".
+GC="$PY benchmarks/gc_mlp_reference.py --steps 10000"
+GCMLP=(
+  "gcmlp-60-g16-32|--val-at 2000 5000" "gcmlp-60-g1-150|--val-at 2000 5000 --goal-low 1 --goal-high 150"
+  "gcmlp-60-30k|--steps 30000 --val-at 10000 20000" "gcmlp-180-30k|--minutes 180 --steps 30000 --val-at 10000 20000"
+  "gcmlp-60-g1-32|--goal-low 1 --goal-high 32" "gcmlp-60-g32-64|--goal-low 32 --goal-high 64"
+  "gcmlp-60-bins|--head bins" "gcmlp-60-g16-32-c8|--cases 8" "gcmlp-60-g16-64-c8|--cases 8 --goal-high 64"
+  "gcmlp-60-nojoints-c8|--cases 8 --keep 0-7,15-29"
+  "gcmlp-60-chunk8-exec8-c8|--cases 8 --chunk 8 --exec 8" "gcmlp-60-chunk16-exec8-c8|--cases 8 --chunk 16 --exec 8"
+  "gcmlp-60-chunk16-exec16-c8|--cases 8 --chunk 16 --exec 16" "gcmlp-60-chunk8-exec4-c8|--cases 8 --chunk 8 --exec 4"
+  "gcmlp-60-chunk32-exec32-c8|--cases 8 --chunk 32 --exec 32"
+  "gcmlp-60-chunk16-exec16-c8-s1|--cases 8 --chunk 16 --exec 16 --seed 1"
+  "gcmlp-60-chunk16-exec16-c8-fixedscale|--cases 8 --chunk 16 --exec 16 --fixed-scale"
+  "gcmlp-60-chunk16-exec16-c8-g1-32|--cases 8 --chunk 16 --exec 16 --goal-low 1 --goal-high 32"
+  "gcmlp-60-chunk16-exec16-c8-nodiff|--cases 8 --chunk 16 --exec 16 --no-diff"
+)
+if [[ -z "${1:-}" || "${1:-}" == gcmlp* ]]; then
+  for g in "${GCMLP[@]}"; do [[ -n "${1:-}" && "${g%%|*}" != "$1"* ]] && continue; $GC ${g#*|} --name "${g%%|*}" 2>/dev/null; done
 fi
 run() { local name=${1%%|*} args=${1#*|}; echo "== $name"; $T $args --name "$name" 2>/dev/null; }
 pids=()

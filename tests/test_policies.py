@@ -90,6 +90,22 @@ def test_masked_loss_ignores_padding_and_steps_past_kappa(kind, play_root):
     assert not torch.allclose(policy.forward(changed)[0], loss)
 
 
+def test_min_goal_offset_leaves_the_steps_next_to_the_goal_out_of_the_loss(play_root):
+    policy, ds = _policy("gcbc", play_root, "t/play", policy_network="mlp", min_goal_offset=10)
+    batch = _normalized(policy, ds, _windows(ds, policy.config, 2))
+    kappa = torch.tensor([16, 30])
+    batch["action_is_pad"] = torch.arange(33)[None, :] >= kappa[:, None]
+    loss, _ = policy.forward(batch)
+    changed = {k: (v.clone() if isinstance(v, torch.Tensor) else v) for k, v in batch.items()}
+    changed["action"][0, 6:16] += 0.3  # within 10 steps of the goal frame 15
+    changed["action"][1, 20:30] += 0.3
+    torch.testing.assert_close(policy.forward(changed)[0], loss)
+    changed["action"][1, 19] += 0.3  # 10 steps before the goal frame 29: trained
+    assert not torch.allclose(policy.forward(changed)[0], loss)
+    with pytest.raises(ValueError, match="need 0 <= min_goal_offset < kappa_low, got min_goal_offset=16"):
+        PreTrainedConfig.get_choice_class("gcbc")(min_goal_offset=16)
+
+
 @pytest.mark.parametrize("kind", ["lmp", "gcbc", "bc"])
 def test_kappa_drawn_by_the_sampler_reaches_forward_through_the_real_preprocessor(kind, play_root):
     """InMemoryWindows draws kappa; LeRobot's preprocessor drops `window_length`, `action_is_pad` carries it."""
@@ -137,7 +153,7 @@ def _eval_nll(policy, batch) -> float:
 def test_tiny_policy_overfits_a_few_windows(kind, network, play_root):
     torch.manual_seed(0)
     policy, ds = _policy(kind, play_root, "t/play", kappa_low=32, rnn_hidden_dim=64, num_bins=64,
-                         policy_network=network, policy_mlp_dims=[64, 64])
+                         policy_network=network, policy_mlp_dims=[64, 64], goal_state_difference=network == "mlp")
     batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
     optimizer = torch.optim.Adam(policy.parameters(), lr=1e-3)
     first = _eval_nll(policy, batch)
@@ -200,7 +216,8 @@ def test_action_chunk_targets_are_the_next_actions_from_the_current_pose(kind, p
 
 @pytest.mark.parametrize("network", ["rnn", "mlp"])
 def test_select_action_executes_n_action_steps_of_each_chunk(network, play_root):
-    policy, ds = _policy("gcbc", play_root, "t/play", chunk_size=4, n_action_steps=3, policy_network=network)
+    policy, ds = _policy("gcbc", play_root, "t/play", chunk_size=4, n_action_steps=3, policy_network=network,
+                         goal_state_difference=network == "mlp")
     pre, _ = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
     obs = {"observation.state": ds[5]["observation.state"][None],
            "observation.robot_state": {"goal_state": ds[40]["observation.state"][None]}, "task": ["play"]}

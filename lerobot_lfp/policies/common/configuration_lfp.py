@@ -28,12 +28,18 @@ class LfpConfig(PreTrainedConfig):
     # Windows.
     kappa_low: int = 16
     kappa_high: int = 32
+    # Steps closer than this to the window's goal frame are left out of the loss, so every trained step sees a
+    # goal at least this many steps ahead (0: every step up to the goal, the paper's).
+    min_goal_offset: int = 0
     # Perception: an MLP for observation.state, a CNN with spatial softmax per camera. `image_keys`: None uses
     # every camera of the dataset, [] none (state only), or the listed ones (each must exist).
     image_keys: list[str] | None = None
     state_hidden_dims: tuple[int, ...] = (256, 256)
     state_embedding_dim: int = 64
     image_embedding_dim: int = 64
+    # Goal-conditioned types: also give the policy network goal - state in normalised observation.state
+    # coordinates at every step, what is left to change, which the encodings of the two only imply.
+    goal_state_difference: bool = False
     # The policy network: "rnn" (the paper's GRU over the window) or "mlp" (each step from its own inputs:
     # observation features, goal, plan; no memory), whose hidden widths are `policy_mlp_dims`.
     policy_network: str = "rnn"
@@ -91,6 +97,9 @@ class LfpConfig(PreTrainedConfig):
         if not 2 <= self.kappa_low <= self.kappa_high:
             raise ValueError(f"need 2 <= kappa_low <= kappa_high, got kappa_low={self.kappa_low}, "
                              f"kappa_high={self.kappa_high}")
+        if not 0 <= self.min_goal_offset < self.kappa_low:
+            raise ValueError(f"need 0 <= min_goal_offset < kappa_low, got min_goal_offset={self.min_goal_offset}, "
+                             f"kappa_low={self.kappa_low}")
         if self.action_head not in ACTION_HEADS:
             raise ValueError(f"action_head {self.action_head!r} is not one of {ACTION_HEADS}")
         if self.action_sampling not in ACTION_SAMPLING:

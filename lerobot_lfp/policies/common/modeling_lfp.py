@@ -124,6 +124,8 @@ class SequencePolicyNet(nn.Module):
         )
         e = self.encoder.output_dim
         cond = e if use_goal else 0
+        self.use_difference = use_goal and config.goal_state_difference
+        cond += config.state_dim if self.use_difference else 0
         if use_plan:
             z = config.latent_dim
             self.recognition = nn.GRU(e, config.recognition_hidden_dim, batch_first=True, bidirectional=True)
@@ -165,9 +167,10 @@ class SequencePolicyNet(nn.Module):
         return self.proposal_head(self.proposal(torch.cat([current, goal], dim=-1)))
 
     def policy_step_inputs(self, features: Tensor, goal: Tensor | None, z: Tensor | None,
-                           task: Tensor | None) -> Tensor:
-        """Concatenate per-step features (B, T, E) with the conditioning, broadcast over T."""
-        parts = [features]
+                           task: Tensor | None, difference: Tensor | None = None) -> Tensor:
+        """Concatenate per-step features (B, T, E) with the conditioning, broadcast over T, and the per-step
+        goal - state difference (B, T, D) when the net uses it."""
+        parts = [features] + ([difference] if self.use_difference else [])
         t = features.shape[1]
         for c in (goal if self.use_goal else None, z if self.use_plan else None,
                   self.task_embedding(task) if self.num_tasks else None):
@@ -244,7 +247,7 @@ class LfpPolicy(PreTrainedPolicy):
         b, k = actions.shape[:2]
         valid = ~batch.get(f"{ACTION}_is_pad", torch.zeros(b, k, dtype=torch.bool, device=actions.device))
         kappa = window_lengths(valid, cfg.kappa_low, cfg.kappa_high)
-        mask = step_mask(kappa, k) & valid
+        mask = step_mask(kappa - cfg.min_goal_offset, k) & valid  # steps at least min_goal_offset before the goal
         features = self.net.encode(state, self._images(batch))
         goal = gather_frame(features, kappa - 1) if self.use_goal else None
         z, kl = None, None
@@ -257,7 +260,8 @@ class LfpPolicy(PreTrainedPolicy):
             else:  # reparameterised sample while training; the posterior mean when evaluating a loss
                 z = mu_q + log_std_q.exp() * torch.randn_like(mu_q) if self.training else mu_q
         task = self._task_ids(batch, b, actions.device) if self.use_task else None
-        hidden, _ = self.net.rnn(self.net.policy_step_inputs(features, goal, z, task))
+        difference = gather_frame(state, kappa - 1)[:, None] - state if self.net.use_difference else None
+        hidden, _ = self.net.rnn(self.net.policy_step_inputs(features, goal, z, task, difference))
         continuous, gripper, in_chunk = self._chunk_targets(actions, batch.get(EE_POSE), valid, kappa)
         nll = self.config.continuous_loss_weight * self._action_nll(hidden, continuous)  # (B, K, H)
         accuracy = None
@@ -323,7 +327,8 @@ class LfpPolicy(PreTrainedPolicy):
                 self.last_plan = {"step": self._steps, "z": self._plan, "mean": mu, "std": log_std.exp()}
             z = self._plan
         task = self._task_ids(batch, state.shape[0], state.device) if self.use_task else None
-        hidden = self._rnn_step(self.net.policy_step_inputs(features, goal, z, task))
+        difference = (goal_state - current)[:, None] if self.net.use_difference else None
+        hidden = self._rnn_step(self.net.policy_step_inputs(features, goal, z, task, difference))
         self._steps += 1
         ee_pose = batch.get(EE_POSE)
         if ee_pose is not None and ee_pose.dim() == 3:  # (B, 2, 7) with the goal stacked on
