@@ -71,7 +71,7 @@ def test_kl_matches_torch_distributions():
 
 @pytest.mark.parametrize("kind", ["lmp", "gcbc"])
 def test_masked_loss_ignores_padding_and_steps_past_kappa(kind, play_root):
-    policy, ds = _policy(kind, play_root, "t/play")
+    policy, ds = _policy(kind, play_root, "t/play", min_goal_offset=0)  # every step up to the goal is trained
     batch = _normalized(policy, ds, _windows(ds, policy.config, 4))
     kappa = torch.tensor([16, 20, 25, 32])
     batch["action_is_pad"] = torch.arange(33)[None, :] >= kappa[:, None]  # a sampler's cut windows
@@ -91,7 +91,8 @@ def test_masked_loss_ignores_padding_and_steps_past_kappa(kind, play_root):
 
 
 def test_min_goal_offset_leaves_the_steps_next_to_the_goal_out_of_the_loss(play_root):
-    policy, ds = _policy("gcbc", play_root, "t/play", policy_network="mlp", min_goal_offset=10)
+    policy, ds = _policy("gcbc", play_root, "t/play", policy_network="mlp", min_goal_offset=10, chunk_size=1,
+                         n_action_steps=1)
     batch = _normalized(policy, ds, _windows(ds, policy.config, 2))
     kappa = torch.tensor([16, 30])
     batch["action_is_pad"] = torch.arange(33)[None, :] >= kappa[:, None]
@@ -102,8 +103,8 @@ def test_min_goal_offset_leaves_the_steps_next_to_the_goal_out_of_the_loss(play_
     torch.testing.assert_close(policy.forward(changed)[0], loss)
     changed["action"][1, 19] += 0.3  # 10 steps before the goal frame 29: trained
     assert not torch.allclose(policy.forward(changed)[0], loss)
-    with pytest.raises(ValueError, match="need 0 <= min_goal_offset < kappa_low, got min_goal_offset=16"):
-        PreTrainedConfig.get_choice_class("gcbc")(min_goal_offset=16)
+    with pytest.raises(ValueError, match="need 0 <= min_goal_offset < kappa_low, got min_goal_offset=17, kappa_low=17"):
+        PreTrainedConfig.get_choice_class("gcbc")(min_goal_offset=17)
 
 
 @pytest.mark.parametrize("kind", ["lmp", "gcbc", "bc"])
@@ -111,7 +112,7 @@ def test_kappa_drawn_by_the_sampler_reaches_forward_through_the_real_preprocesso
     """InMemoryWindows draws kappa; LeRobot's preprocessor drops `window_length`, `action_is_pad` carries it."""
     from lerobot_lfp.data.windows import InMemoryWindows
 
-    policy, ds = _policy(kind, play_root, "t/play", kappa_low=4, kappa_high=24)
+    policy, ds = _policy(kind, play_root, "t/play", kappa_low=4, kappa_high=24, min_goal_offset=0)
     cfg = policy.config
     windows = InMemoryWindows.from_lerobot("t/play", play_root, kappa_low=cfg.kappa_low, kappa_high=cfg.kappa_high,
                                            window_frames=cfg.window_frames)

@@ -19,7 +19,9 @@ PAPER = {
 # included); the same fields as configs/*_paper.json. The study trains lmp and gcbc with it beside the defaults.
 PAPER_RECIPE = ["--policy.action_space=absolute", "--policy.gripper_head=continuous",
                 "--policy.action_head=logistic_mixture", "--policy.num_mixtures=10", "--policy.num_bins=256",
-                "--policy.mixture_init_log_scale=0.0", "--policy.mixture_log_scale_min=-7.0"]
+                "--policy.mixture_init_log_scale=0.0", "--policy.mixture_log_scale_min=-7.0",
+                "--policy.policy_network=rnn", "--policy.goal_state_difference=false", "--policy.chunk_size=1",
+                "--policy.n_action_steps=1", "--policy.kappa_low=16", "--policy.min_goal_offset=0"]
 PAPER_RECIPE_BETA = ["--policy.beta=0.01"]
 
 

@@ -1,7 +1,7 @@
 """Configuration of `--policy.type=gcbc`.
 
 Play-GCBC: goal-conditioned behaviour cloning pi(a_t | s_t, s_goal) on hindsight-relabelled play windows, the same
-perception and RNN policy as lmp without the latent plan.
+perception and policy network as lmp without the latent plan.
 """
 
 from __future__ import annotations
@@ -16,4 +16,15 @@ from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
 @PreTrainedConfig.register_subclass("gcbc")
 @dataclass
 class GCBCConfig(LfpConfig):
-    """Everything it needs is in LfpConfig."""
+    """Everything else it needs is in LfpConfig."""
+
+    # The play recipe that won results/recipe/'s head-to-head on validation cases (gcbc, 144 episodes: 34.0 / 27.8 /
+    # 27.1% at 3k / 6k / 9k steps against the RNN's 25.7 / 6.2 / 8.3%): an MLP policy network fed goal - state,
+    # chunks of 16 actions executed whole, trained on steps at least 16 steps before their goal. lmp shares it so
+    # that lmp and gcbc differ only by the plan. configs/*_paper.json and *_pixels.json keep the paper's RNN.
+    policy_network: str = "mlp"
+    goal_state_difference: bool = True
+    chunk_size: int = 16
+    n_action_steps: int = 16
+    kappa_low: int = 17
+    min_goal_offset: int = 16
