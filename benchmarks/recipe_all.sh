@@ -45,7 +45,14 @@ TRIALS=(
   "gcbc-mlp-chunk16-off16-diff-s1-curve|--policy gcbc --steps 9000 --val-at 3000 6000 --tasks all --cases 4 --seed 1 --set policy_network=mlp $R"
   "gcbc-mlp-recipe-lr1e-3-c8|--policy gcbc --steps 6000 --val-at 3000 --tasks all --cases 8 --set policy_network=mlp $R optimizer_lr=0.001"
   "gcbc-mlp-recipe-lr1e-3-emb256-c8|--policy gcbc --steps 6000 --val-at 3000 --tasks all --cases 8 --set policy_network=mlp $R optimizer_lr=0.001 state_embedding_dim=256"
+  # the head-to-head that made the recipe lmp's and gcbc's default, and lmp with it
+  "gcbc-defaults-9k-c8|--policy gcbc --steps 9000 --val-at 3000 6000 --tasks all --cases 8"
+  "gcbc-mlp-recipe-9k-c8|--policy gcbc --steps 9000 --val-at 3000 6000 --tasks all --cases 8 --set policy_network=mlp $R"
+  "lmp-mlp-recipe-c8|--policy lmp --steps 3000 --tasks all --cases 8 --set policy_network=mlp $R"
 )
+# Every gcbc / lmp trial above ran against the defaults of its day: the GRU with one action a step. Those are
+# pinned first, so each line still means what it measured (its own settings come after and win).
+OLD="policy_network=rnn chunk_size=1 n_action_steps=1 kappa_low=16 min_goal_offset=0 goal_state_difference=false"
 # The plain-MLP references of the README (one line each, ~1 min): what 100 / 400 grasp_lift demos allow.
 MLP=(
   "--rel 2" "--rel 2 --dims 0-7,15-21" "--rel 2 --n 400" "--rel 2 --n 400 --dims 0-7,15-21"
@@ -73,7 +80,13 @@ GCMLP=(
 if [[ -z "${1:-}" || "${1:-}" == gcmlp* ]]; then
   for g in "${GCMLP[@]}"; do [[ -n "${1:-}" && "${g%%|*}" != "$1"* ]] && continue; $GC ${g#*|} --name "${g%%|*}" 2>/dev/null; done
 fi
-run() { local name=${1%%|*} args=${1#*|}; echo "== $name"; $T $args --name "$name" 2>/dev/null; }
+run() {
+  local name=${1%%|*} args=${1#*|}
+  if [[ $args == *"--policy gcbc"* || $args == *"--policy lmp"* ]]; then
+    if [[ $args == *"--set "* ]]; then args=${args/--set /--set $OLD }; else args="$args --set $OLD"; fi
+  fi
+  echo "== $name"; $T $args --name "$name" 2>/dev/null
+}
 pids=()
 for t in "${TRIALS[@]}"; do
   [[ -n "${1:-}" && "${t%%|*}" != "$1"* ]] && continue
