@@ -49,6 +49,8 @@ TRIALS=(
   "gcbc-defaults-9k-c8|--policy gcbc --steps 9000 --val-at 3000 6000 --tasks all --cases 8"
   "gcbc-mlp-recipe-9k-c8|--policy gcbc --steps 9000 --val-at 3000 6000 --tasks all --cases 8 --set policy_network=mlp $R"
   "lmp-mlp-recipe-c8|--policy lmp --steps 3000 --tasks all --cases 8 --set policy_network=mlp $R"
+  "gcbc-defaults-9k-c8-s1|--policy gcbc --steps 9000 --val-at 3000 6000 --tasks all --cases 8 --seed 1"
+  "gcbc-mlp-recipe-9k-c8-s1|--policy gcbc --steps 9000 --val-at 3000 6000 --tasks all --cases 8 --seed 1 --set policy_network=mlp $R"
 )
 # Every gcbc / lmp trial above ran against the defaults of its day: the GRU with one action a step. Those are
 # pinned first, so each line still means what it measured (its own settings come after and win).

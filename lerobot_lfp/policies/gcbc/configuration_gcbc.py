@@ -18,8 +18,8 @@ from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
 class GCBCConfig(LfpConfig):
     """Everything else it needs is in LfpConfig."""
 
-    # The play recipe that won results/recipe/'s head-to-head on validation cases (gcbc, 144 episodes: 34.0 / 27.8 /
-    # 27.1% at 3k / 6k / 9k steps against the RNN's 25.7 / 6.2 / 8.3%): an MLP policy network fed goal - state,
+    # The play recipe that won results/recipe/'s head-to-head on validation cases (gcbc, 144 episodes, 2 seeds: 12-21
+    # points ahead of the RNN at 6k and 9k steps, tied at 3k): an MLP policy network fed goal - state,
     # chunks of 16 actions executed whole, trained on steps at least 16 steps before their goal. lmp shares it so
     # that lmp and gcbc differ only by the plan. configs/*_paper.json and *_pixels.json keep the paper's RNN.
     policy_network: str = "mlp"
