@@ -17,11 +17,13 @@ PAPER = {
 
 # The paper's action recipe (absolute poses, one discretized logistic mixture over all 8 dims, the gripper
 # included); the same fields as configs/*_paper.json. The study trains lmp and gcbc with it beside the defaults.
+# The GRU with one action a step: the paper's policy network (and lmp's / gcbc's defaults before the play recipe).
+PAPER_POLICY_NETWORK = {"policy_network": "rnn", "goal_state_difference": False, "chunk_size": 1,
+                        "n_action_steps": 1, "kappa_low": 16, "min_goal_offset": 0}
 PAPER_RECIPE = ["--policy.action_space=absolute", "--policy.gripper_head=continuous",
                 "--policy.action_head=logistic_mixture", "--policy.num_mixtures=10", "--policy.num_bins=256",
                 "--policy.mixture_init_log_scale=0.0", "--policy.mixture_log_scale_min=-7.0",
-                "--policy.policy_network=rnn", "--policy.goal_state_difference=false", "--policy.chunk_size=1",
-                "--policy.n_action_steps=1", "--policy.kappa_low=16", "--policy.min_goal_offset=0"]
+                *(f"--policy.{k}={str(v).lower()}" for k, v in PAPER_POLICY_NETWORK.items())]
 PAPER_RECIPE_BETA = ["--policy.beta=0.01"]
 
 

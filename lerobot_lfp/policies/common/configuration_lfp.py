@@ -193,3 +193,23 @@ class LfpConfig(PreTrainedConfig):
     def image_size(self) -> int:
         keys = self.camera_keys
         return self.input_features[keys[0]].shape[-1] if keys else 0
+
+
+
+@dataclass
+class PlayRecipeConfig(LfpConfig):
+    """Base of the play policies (lmp, gcbc), so the two differ only by the plan; not registered itself.
+
+    Their defaults are the play recipe that won results/recipe/'s head-to-head on validation cases (gcbc, 144
+    episodes, 2 seeds: 12-21 points ahead of the GRU at 6k and 9k steps, tied at 3k): an MLP policy network fed
+    goal - state, chunks of 16 actions executed whole, trained on steps at least 16 steps before their goal.
+    configs/*_paper.json, *_pixels.json and the study's paper recipe (`study.presets.PAPER_POLICY_NETWORK`)
+    pin the paper's GRU with one action a step instead.
+    """
+
+    policy_network: str = "mlp"
+    goal_state_difference: bool = True
+    chunk_size: int = 16
+    n_action_steps: int = 16
+    kappa_low: int = 17
+    min_goal_offset: int = 16
