@@ -296,13 +296,18 @@ class LfpPolicy(PreTrainedPolicy):
         the queue is empty (1 / 1: a fresh action every step).
         """
         self.eval()
-        chunk = self.predict_action_chunk(batch)
+        hidden, ee_pose = self._step(batch)
         if not self._queue:
-            self._queue = list(chunk[:, : self.config.n_action_steps].unbind(1))
+            self._queue = list(self._decode(hidden, ee_pose)[:, : self.config.n_action_steps].unbind(1))
         return self._queue.pop(0)
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
+        """The chunk (B, chunk_size, A) from this observation; steps the policy network like select_action."""
+        return self._decode(*self._step(batch))
+
+    def _step(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor | None]:
+        """Encode one observation and step the policy network: (hidden (B, 1, H), current pose (B, 1, 7) or None)."""
         state = batch[OBS_STATE]
         current, goal_state = self._split_goal(state)
         if self._steps == 0:
@@ -333,7 +338,7 @@ class LfpPolicy(PreTrainedPolicy):
         ee_pose = batch.get(EE_POSE)
         if ee_pose is not None and ee_pose.dim() == 3:  # (B, 2, 7) with the goal stacked on
             ee_pose = ee_pose[:, 0]
-        return self._decode(hidden, None if ee_pose is None else ee_pose[:, None])  # (B, chunk_size, A)
+        return hidden, None if ee_pose is None else ee_pose[:, None]
 
     def _rnn_step(self, inputs: Tensor) -> Tensor:
         """One run-time RNN step: carry the state, or re-run over the last `rnn_context` steps from zero."""
