@@ -5,10 +5,13 @@ frame t + d (d ~ U{goal_low..goal_high}, inside the session) and the operator's 
 from the current end-effector pose (position and world-frame rotation vector) plus the open/closed gripper.
 Inputs: [state, goal, goal - state], standardised. 2 x `--hidden` ReLU MLP, MSE on the standardised pose
 offsets, cross-entropy on the gripper, Adam. Scored by rolling it out on validation cases of all 18 tasks
-in the plain gymnasium env (seed s: task s % 18). Not a policy type: a yardstick.
+in the plain gymnasium env (seed s: task s % 18). Not a policy type: a yardstick. `--until-event N` draws
+d ~ U{goal_low..H(t)} instead, H(t) the frames to the end of the first scene change ending at least goal_low
+frames after t (at most N; `lerobot_lfp.data.scene_changes`), `--event-mix p` for a share p of the samples.
 
     .venv/bin/python benchmarks/gc_mlp_reference.py --minutes 60 --goal-low 16 --goal-high 32
     .venv/bin/python benchmarks/gc_mlp_reference.py --minutes 180 --goal-low 1 --goal-high 200 --steps 20000
+    .venv/bin/python benchmarks/gc_mlp_reference.py --chunk 16 --exec 16 --until-event 200 --cases 8
 """
 
 from __future__ import annotations
@@ -52,6 +55,10 @@ def main() -> None:
     p.add_argument("--fixed-scale", action="store_true",
                    help="targets over the policies' fixed relative scales (5 cm, 0.35 rad), not standardised")
     p.add_argument("--keep", default="all", help="state dims fed in (state and goal), e.g. 0-7,15-29")
+    p.add_argument("--until-event", type=int, default=0, help="goals d ~ U{goal_low..H(t)} instead, H(t) the frames "
+                   "to the end of the first scene change (block, door, drawer, lights) ending >= goal_low ahead, "
+                   "capped at this many frames (lerobot_lfp.data.scene_changes); 0: off")
+    p.add_argument("--event-mix", type=float, default=1.0, help="share of samples drawn --until-event's way")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--name", default="")
     p.add_argument("--log", default="outputs/recipe/gc_mlp.jsonl")
@@ -98,6 +105,13 @@ def main() -> None:
     y_chunk = np.stack([targets(s_all, a_all[i]) for i in ahead], 1).astype(np.float32)  # (N, H, na)
     grip_all = np.stack([a_all[i, 7] > 0.5 for i in ahead], 1).astype(np.float32)  # (N, H)
     usable = np.flatnonzero(end_of - np.arange(len(s_all)) > a.goal_low)
+    horizon = np.full(len(s_all), a.goal_high)  # the largest goal offset each frame may draw
+    if a.until_event:
+        from lerobot_lfp.data.scene_changes import object_thresholds, scene_change_horizons
+        from lerobot_lfp.envs.scene import STATE_NAMES
+
+        horizon = scene_change_horizons(s_all, starts, starts + lengths, *object_thresholds(STATE_NAMES),
+                                        a.goal_low, a.until_event)
     probe_t = rng.choice(usable, 20000)
     probe_g = np.minimum(probe_t + rng.integers(a.goal_low, a.goal_high + 1, len(probe_t)), end_of[probe_t] - 1)
     x_probe = features(s_all[probe_t], s_all[probe_g])
@@ -188,7 +202,12 @@ def main() -> None:
     for step in range(1, a.steps + 1):
         t = torch.as_tensor(gen.choice(usable, a.batch))
         end = torch.as_tensor(end_of[t.numpy()])
-        g = torch.minimum(t + torch.as_tensor(gen.integers(a.goal_low, a.goal_high + 1, a.batch)), end - 1)
+        if a.until_event:
+            high = np.where(gen.random(a.batch) < a.event_mix, horizon[t.numpy()], a.goal_high)
+            d = gen.integers(a.goal_low, high + 1)
+        else:
+            d = gen.integers(a.goal_low, a.goal_high + 1, a.batch)
+        g = torch.minimum(t + torch.as_tensor(d), end - 1)
         s, goal = st[t][:, keep], st[g][:, keep]
         x = (torch.cat([s, goal] if a.no_diff else [s, goal, goal - s], -1) - xm_t) / xs_t
         out = net(x).reshape(a.batch, a.chunk, -1)

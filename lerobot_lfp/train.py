@@ -125,7 +125,8 @@ def make_window_dataset(cfg, holdout: float = 0.0, held_out: dict | None = None)
         return InMemoryWindows.from_lerobot(cfg.dataset.repo_id, meta.root, image_keys=image_keys,
                                             video_backend=cfg.dataset.video_backend if cameras else "pyav",
                                             kappa_low=cfg.policy.kappa_low, kappa_high=cfg.policy.kappa_high,
-                                            episodes=episodes, seed=seed, window_frames=cfg.policy.window_frames)
+                                            episodes=episodes, seed=seed, window_frames=cfg.policy.window_frames,
+                                            window_sampling=cfg.policy.window_sampling)
 
     selected = None if cfg.dataset.episodes is None and not val_episodes else train_episodes
     windows = windows_of(selected, cfg.seed or 0)

@@ -1,6 +1,7 @@
 """Shared test set-up: offline Hub, headless GL, the repo's own venv binaries."""
 
 import os
+import subprocess
 import sys
 from pathlib import Path
 
@@ -30,3 +31,26 @@ def subprocess_env() -> dict:
     env["MUJOCO_GL"] = "egl"
     env["PATH"] = f"{BIN}{os.pathsep}{env.get('PATH', '')}"
     return env
+
+
+def collect_play(bin_dir: Path, env: dict, root: Path, *args: str) -> None:
+    cmd = [str(bin_dir / "lerobot-lfp"), "collect", "play", "--root", str(root), "--no-progress", *args]
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+
+
+@pytest.fixture(scope="session")
+def play_root(tmp_path_factory, bin_dir, subprocess_env) -> Path:
+    """One minute of play in four unequal episodes (540, 540, 540, 180 frames), state only."""
+    root = tmp_path_factory.mktemp("windows") / "play"
+    collect_play(bin_dir, subprocess_env, root, "--minutes", "1", "--episode-minutes", "0.3", "--seed", "1",
+                 "--repo-id", "test/play", "--no-images")
+    return root
+
+
+@pytest.fixture(scope="session")
+def image_root(tmp_path_factory, bin_dir, subprocess_env) -> Path:
+    root = tmp_path_factory.mktemp("windows_img") / "play"
+    collect_play(bin_dir, subprocess_env, root, "--minutes", "0.2", "--episode-minutes", "0.1", "--seed", "2",
+                 "--repo-id", "test/img", "--image-size", "32")
+    return root

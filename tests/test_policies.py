@@ -71,7 +71,8 @@ def test_kl_matches_torch_distributions():
 
 @pytest.mark.parametrize("kind", ["lmp", "gcbc"])
 def test_masked_loss_ignores_padding_and_steps_past_kappa(kind, play_root):
-    policy, ds = _policy(kind, play_root, "t/play", min_goal_offset=0)  # every step up to the goal is trained
+    # every step up to the goal is trained, on windows of up to 32 frames
+    policy, ds = _policy(kind, play_root, "t/play", min_goal_offset=0, kappa_high=32, loss_steps=0)
     batch = _normalized(policy, ds, _windows(ds, policy.config, 4))
     kappa = torch.tensor([16, 20, 25, 32])
     batch["action_is_pad"] = torch.arange(33)[None, :] >= kappa[:, None]  # a sampler's cut windows
@@ -92,7 +93,7 @@ def test_masked_loss_ignores_padding_and_steps_past_kappa(kind, play_root):
 
 def test_min_goal_offset_leaves_the_steps_next_to_the_goal_out_of_the_loss(play_root):
     policy, ds = _policy("gcbc", play_root, "t/play", policy_network="mlp", min_goal_offset=10, chunk_size=1,
-                         n_action_steps=1)
+                         n_action_steps=1, kappa_high=32, loss_steps=0)
     batch = _normalized(policy, ds, _windows(ds, policy.config, 2))
     kappa = torch.tensor([16, 30])
     batch["action_is_pad"] = torch.arange(33)[None, :] >= kappa[:, None]
@@ -197,7 +198,7 @@ def test_action_chunk_targets_are_the_next_actions_from_the_current_pose(kind, p
     """Entry j of step t's chunk is action t + j seen from the pose at t (scaled by j + 1), masked past kappa."""
     from lerobot_lfp.policies.common.processor_lfp import EE_POSE
 
-    policy, ds = _policy(kind, play_root, "t/play", chunk_size=4, n_action_steps=2)
+    policy, ds = _policy(kind, play_root, "t/play", chunk_size=4, n_action_steps=2, kappa_high=32)
     batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
     kappa = torch.tensor([16, 20, 33])
     valid = torch.ones(3, 33, dtype=torch.bool)
@@ -238,7 +239,7 @@ def test_select_action_executes_n_action_steps_of_each_chunk(network, play_root)
 def test_bad_input_errors(play_root, tmp_path):
     cls = PreTrainedConfig.get_choice_class("lmp")
     with pytest.raises(ValueError, match="kappa_low <= kappa_high.*kappa_low=40, kappa_high=32"):
-        cls(kappa_low=40)
+        cls(kappa_low=40, kappa_high=32)
     with pytest.raises(ValueError, match="every episode is shorter than kappa_low=600"):
         _policy("lmp", play_root, "t/play", kappa_low=600, kappa_high=700)
     with pytest.raises(ValueError, match=r"image_keys \['observation.images.static'\] are not cameras"):
@@ -264,3 +265,64 @@ def test_model_card_names_the_policy_type(play_root):
     card = str(policy.generate_model_card("user/lfp_play", "lmp", None, None))
     assert "Model type not recognized" not in card
     assert "lmp" in card and "user/lfp_play" in card and "lerobot_lfp" in card
+
+
+@pytest.mark.parametrize("kind", ["gcbc", "lmp"])
+def test_loss_on_drawn_steps_estimates_the_loss_on_every_step(kind, play_root):
+    """`loss_steps`: the MLP network on n drawn steps per window; with many draws it is the every-step loss."""
+    policy, ds = _policy(kind, play_root, "t/play", policy_network="mlp", kappa_high=32, loss_steps=0)
+    batch = _normalized(policy, ds, _windows(ds, policy.config, 6))
+    kappa = torch.tensor([17, 20, 25, 32, 30, 18])
+    batch["action_is_pad"] = torch.arange(33)[None, :] >= kappa[:, None]
+    policy.eval()  # the posterior mean as the plan: no sampling noise
+    every = policy.window_outputs(batch)
+    policy.config.loss_steps = 20000
+    torch.manual_seed(0)
+    drawn = policy.window_outputs(batch)
+    torch.testing.assert_close(drawn["action_loss"], every["action_loss"], rtol=0.03, atol=0.0)
+    if kind == "lmp":
+        torch.testing.assert_close(drawn["kl"], every["kl"])
+    with pytest.raises(ValueError, match="loss_steps must be >= 0, got -1"):
+        PreTrainedConfig.get_choice_class(kind)(loss_steps=-1)
+
+
+def test_recognition_stride_reads_every_stride_th_frame(play_root):
+    policy, ds = _policy("lmp", play_root, "t/play", policy_network="mlp", recognition_stride=4, loss_steps=8,
+                         kappa_high=32)
+    batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
+    kappa = torch.tensor([17, 26, 32])
+    batch["action_is_pad"] = torch.arange(33)[None, :] >= kappa[:, None]
+    policy.eval()
+    kl = policy.window_outputs(batch)["kl"]
+    changed = {k: (v.clone() if isinstance(v, torch.Tensor) else v) for k, v in batch.items()}
+    changed["observation.state"][:, [1, 2, 3, 5]] += 1.0  # frames recognition does not read
+    torch.testing.assert_close(policy.window_outputs(changed)["kl"], kl)
+    changed["observation.state"][:, 4] += 1.0
+    assert not torch.allclose(policy.window_outputs(changed)["kl"], kl)
+
+
+def test_scene_change_windows_from_lerobots_own_loader(play_root):
+    """Full windows (lerobot-train's loader): the policy bounds kappa by the scene changes it finds in them,
+    on normalised states, as InMemoryWindows does on raw ones."""
+    from lerobot_lfp.data.scene_changes import object_thresholds, scene_change_horizons
+    from lerobot_lfp.envs.scene import STATE_NAMES
+
+    policy, ds = _policy("gcbc", play_root, "t/play", window_sampling="scene_change", kappa_high=120)
+    raw = _windows(ds, policy.config, 48, seed=2)
+    batch = _normalized(policy, ds, {k: (v.clone() if isinstance(v, torch.Tensor) else v) for k, v in raw.items()})
+    assert not batch["action_is_pad"].any()
+    k = raw["observation.state"].shape[1]
+    starts = np.arange(48) * k
+    caps = scene_change_horizons(raw["observation.state"].reshape(48 * k, -1).numpy(), starts, starts + k,
+                                 *object_thresholds(STATE_NAMES), 17, 120)[starts]
+    valid = ~batch["action_is_pad"]
+    assert np.array_equal(policy._scene_change_caps(batch, valid).numpy(), caps)
+    assert caps.min() < 120  # some windows hold a scene change
+    for _ in range(5):
+        kappa = policy.window_outputs(batch)["kappa"]
+        assert (kappa >= 17).all() and (kappa <= torch.from_numpy(caps)).all()
+    no_meta = PreTrainedConfig.get_choice_class("gcbc")(**{**TINY, "window_sampling": "scene_change"})
+    no_meta.input_features, no_meta.output_features = policy.config.input_features, policy.config.output_features
+    bare = type(policy)(no_meta)
+    with pytest.raises(ValueError, match="needs the dataset's state names and stats"):
+        bare.forward(batch)

@@ -8,7 +8,6 @@ import json
 import math
 import pickle
 import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -22,28 +21,6 @@ CAMS = ["observation.images.static", "observation.images.gripper"]
 # `--minutes 1 --episode-minutes 0.3`: episodes of 540, 540, 540 and 180 frames (unequal on purpose, so
 # that "episode chosen in proportion to its valid starts" differs from "episode chosen uniformly").
 LENGTHS = [540, 540, 540, 180]
-
-
-def _collect(bin_dir: Path, env: dict, root: Path, *args: str) -> None:
-    cmd = [str(bin_dir / "lerobot-lfp"), "collect", "play", "--root", str(root), "--no-progress", *args]
-    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-
-
-@pytest.fixture(scope="session")
-def play_root(tmp_path_factory, bin_dir, subprocess_env) -> Path:
-    root = tmp_path_factory.mktemp("windows") / "play"
-    _collect(bin_dir, subprocess_env, root, "--minutes", "1", "--episode-minutes", "0.3", "--seed", "1",
-             "--repo-id", "test/play", "--no-images")
-    return root
-
-
-@pytest.fixture(scope="session")
-def image_root(tmp_path_factory, bin_dir, subprocess_env) -> Path:
-    root = tmp_path_factory.mktemp("windows_img") / "play"
-    _collect(bin_dir, subprocess_env, root, "--minutes", "0.2", "--episode-minutes", "0.1", "--seed", "2",
-             "--repo-id", "test/img", "--image-size", "32")
-    return root
 
 
 @pytest.fixture(scope="session")

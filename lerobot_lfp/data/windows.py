@@ -44,6 +44,8 @@ from typing import Any
 import numpy as np
 import torch
 
+from lerobot_lfp.data.scene_changes import WINDOW_SAMPLINGS, object_thresholds, scene_change_horizons
+
 logger = logging.getLogger(__name__)
 
 STATE_KEY = "observation.state"
@@ -112,6 +114,7 @@ class InMemoryWindows(torch.utils.data.Dataset):
         seed: int = 0,
         root: Path | None = None,
         window_frames: int | None = None,
+        max_kappa: np.ndarray | None = None,
     ):
         super().__init__()
         kappa_low, kappa_high = _check_kappas(kappa_low, kappa_high)
@@ -185,6 +188,39 @@ class InMemoryWindows(torch.utils.data.Dataset):
         self._cum_lists = [row.tolist() for row in cum]
         self._ep_from_list = ep_from.tolist()
         self._offsets = np.minimum(np.arange(self.window_frames)[None, :], kappas[:, None] - 1)  # (K, T) pad = goal
+        self.bounded = max_kappa is not None
+        if self.bounded:
+            self._init_bounded(np.asarray(max_kappa), ep_from, ep_to)
+
+    def _init_bounded(self, max_kappa: np.ndarray, ep_from: np.ndarray, ep_to: np.ndarray) -> None:
+        """Per-frame kappa caps: a window starts at any frame with kappa_low frames left in its episode and
+        draws kappa ~ U{kappa_low..min(max_kappa[start], kappa_high, frames left)}."""
+        if max_kappa.shape != (len(self.state),):
+            raise ValueError(f"max_kappa must hold one cap per frame, shape ({len(self.state)},), "
+                             f"got {max_kappa.shape}")
+        eps, offsets, highs = [], [], []
+        for e, (a, b) in enumerate(zip(ep_from.tolist(), ep_to.tolist(), strict=True)):
+            n_starts = b - a - self.kappa_low + 1
+            if n_starts <= 0:
+                continue
+            off = np.arange(n_starts)
+            left = b - a - off
+            eps.append(np.full(n_starts, e))
+            offsets.append(off)
+            highs.append(np.clip(np.minimum(max_kappa[a:a + n_starts], left), self.kappa_low,
+                                 self.kappa_max_feasible))
+        self._bounded_ep = torch.from_numpy(np.concatenate(eps).astype(np.int64))
+        self._bounded_start = torch.from_numpy(np.concatenate(offsets).astype(np.int64))
+        self._bounded_high = torch.from_numpy(np.concatenate(highs).astype(np.int64))
+
+    def _bounded_windows(self, u_start: torch.Tensor, u_kappa: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        """Uniform draws in [0, 1) -> (kappa, episode position, start) of scene-change-bounded windows."""
+        n = len(self._bounded_ep)
+        r = torch.minimum((u_start * n).long(), torch.tensor(n - 1))
+        high = self._bounded_high[r]
+        span = high - self.kappa_low + 1
+        kappa = self.kappa_low + torch.minimum((u_kappa * span.double()).long(), span - 1)
+        return kappa, self._bounded_ep[r], self._bounded_start[r]
 
     # ------------------------------------------------------------------------------------------------
     # Construction from a LeRobot dataset
@@ -203,15 +239,19 @@ class InMemoryWindows(torch.utils.data.Dataset):
         seed: int = 0,
         episodes: Sequence[int] | None = None,
         window_frames: int | None = None,
+        window_sampling: str = "uniform",
     ) -> InMemoryWindows:
         """Load a LeRobot v3.0 dataset stored at ``root`` (no network).
 
         ``image_keys``: cameras to load, as ``observation.images.<cam>`` or ``<cam>``; None = state only.
         ``episodes``: a subset of episode indices (e.g. a train/validation split); None = all.
+        ``window_sampling``: "uniform" (kappa ~ U{kappa_low..kappa_high}, the paper's) or "scene_change"
+        (kappa bounded by the end of the first scene change after the start, `lerobot_lfp.data.scene_changes`).
         """
         from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
 
         _check_kappas(kappa_low, kappa_high)  # fail before any I/O
+        check_window_sampling(window_sampling)
         root = Path(root)
         if not (root / "meta" / "info.json").is_file():
             raise FileNotFoundError(f"no LeRobot dataset at {root} (missing meta/info.json)")
@@ -241,6 +281,10 @@ class InMemoryWindows(torch.utils.data.Dataset):
                 raise ValueError(f"episodes {missing} not in the dataset (it has episodes 0..{len(ep_ids) - 1})")
             sel = np.isin(ep_ids, wanted)
             ep_ids, ep_from, ep_to = ep_ids[sel], ep_from[sel], ep_to[sel]
+        max_kappa = None
+        if window_sampling == "scene_change":
+            columns, thresholds = object_thresholds(features[STATE_KEY].get("names") or [])
+            max_kappa = scene_change_horizons(state, ep_from, ep_to, columns, thresholds, kappa_low, kappa_high)
 
         images, paths = {}, {}
         t1 = time.perf_counter()
@@ -272,6 +316,7 @@ class InMemoryWindows(torch.utils.data.Dataset):
             seed=seed,
             root=root,
             window_frames=window_frames,
+            max_kappa=max_kappa,
         )
         ds.repo_id = repo_id
         ds.load_seconds = load_s
@@ -306,10 +351,14 @@ class InMemoryWindows(torch.utils.data.Dataset):
     def __len__(self) -> int:
         return self.num_frames
 
+    @property
+    def _bound_note(self) -> str:
+        return " bounded by scene changes" if self.bounded else ""
+
     def __repr__(self) -> str:
         return (
             f"{type(self).__name__}(frames={self.num_frames}, episodes={self.num_episodes}, fps={self.fps}, "
-            f"kappa={self.kappa_low}..{self.kappa_high}, cameras={self.image_keys}, seed={self.seed})"
+            f"kappa={self.kappa_low}..{self.kappa_high}{self._bound_note}, cameras={self.image_keys}, seed={self.seed})"
         )
 
     # ------------------------------------------------------------------------------------------------
@@ -336,6 +385,8 @@ class InMemoryWindows(torch.utils.data.Dataset):
             h = _splitmix64(key ^ idx)
             u_kappa = _uniform01(_splitmix64(h ^ _U64(0x1)))
             u_start = _uniform01(_splitmix64(h ^ _U64(0x2)))
+        if self.bounded:
+            return self._bounded_windows(torch.from_numpy(u_start), torch.from_numpy(u_kappa))
         n_kappas = self.kappa_max_feasible - self.kappa_low + 1
         kappa = torch.from_numpy(self.kappa_low + np.minimum((u_kappa * n_kappas).astype(np.int64), n_kappas - 1))
         pairs = self._num_pairs[kappa - self.kappa_low]
@@ -344,6 +395,9 @@ class InMemoryWindows(torch.utils.data.Dataset):
         return kappa, ep, start
 
     def _draw_random(self, batch_size: int, generator: torch.Generator | None) -> tuple[torch.Tensor, ...]:
+        if self.bounded:
+            u = torch.rand(2, batch_size, dtype=torch.float64, generator=generator)
+            return self._bounded_windows(u[0], u[1])
         kappa = torch.randint(self.kappa_low, self.kappa_max_feasible + 1, (batch_size,), generator=generator)
         pairs = self._num_pairs[kappa - self.kappa_low]
         u = torch.rand(batch_size, dtype=torch.float64, generator=generator)
@@ -454,6 +508,8 @@ class InMemoryWindows(torch.utils.data.Dataset):
             raise IndexError(f"index {i} out of range for {n} windows")
         if i < 0:
             i += n
+        if self.bounded:
+            return tuple(int(x[0]) for x in self.draw([i]))
         key = _splitmix64_int(_splitmix64_int(self.seed & _MASK) ^ (self.epoch & _MASK))
         h = _splitmix64_int(key ^ i)
         u_kappa = (_splitmix64_int(h ^ 1) >> 11) * (1.0 / 9007199254740992.0)
@@ -502,6 +558,12 @@ class InMemoryWindows(torch.utils.data.Dataset):
 # ----------------------------------------------------------------------------------------------------
 # Helpers
 # ----------------------------------------------------------------------------------------------------
+def check_window_sampling(window_sampling: str) -> str:
+    if window_sampling not in WINDOW_SAMPLINGS:
+        raise ValueError(f"window_sampling {window_sampling!r} is not one of {WINDOW_SAMPLINGS}")
+    return window_sampling
+
+
 def _check_kappas(kappa_low: int, kappa_high: int) -> tuple[int, int]:
     for name, v in (("kappa_low", kappa_low), ("kappa_high", kappa_high)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)):

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from lerobot_lfp.envs.tasks import TASKS
 from lerobot_lfp.study.jobs import Job, run_jobs
-from lerobot_lfp.study.presets import PAPER_RECIPE, PAPER_RECIPE_BETA, Preset
+from lerobot_lfp.study.presets import PAPER_RECIPE, PAPER_RECIPE_LMP, Preset
 
 PY = sys.executable
 CLI = [PY, "-m", "lerobot_lfp.cli"]
@@ -59,7 +59,7 @@ class Study:
         ]
         trains = [self._train("lmp", "lmp", "play"), self._train("gcbc", "gcbc", "play"),
                   self._train("mtbc", "mtbc", "demos")]
-        trains += [self._train(f"{t}_paper", t, "play", extra=PAPER_RECIPE + (PAPER_RECIPE_BETA if t == "lmp" else []))
+        trains += [self._train(f"{t}_paper", t, "play", extra=PAPER_RECIPE + (PAPER_RECIPE_LMP if t == "lmp" else []))
                    for t in p.paper_recipe_policies]
         trains += [self._train(f"lmp_{m:g}min", "lmp", "play", minutes=m) for m in p.ablation_minutes]
         trains += [self._train(f"bc_{t}", "bc", "demos", task=t) for t in TASKS]

@@ -18,13 +18,18 @@ PAPER = {
 # The paper's action recipe (absolute poses, one discretized logistic mixture over all 8 dims, the gripper
 # included); the same fields as configs/*_paper.json. The study trains lmp and gcbc with it beside the defaults.
 # The GRU with one action a step: the paper's policy network (and lmp's / gcbc's defaults before the play recipe).
+# With the paper's windows: kappa ~ U{16..32} on every step.
 PAPER_POLICY_NETWORK = {"policy_network": "rnn", "goal_state_difference": False, "chunk_size": 1,
-                        "n_action_steps": 1, "kappa_low": 16, "min_goal_offset": 0}
+                        "n_action_steps": 1, "kappa_low": 16, "kappa_high": 32, "min_goal_offset": 0,
+                        "window_sampling": "uniform", "loss_steps": 0}
 PAPER_RECIPE = ["--policy.action_space=absolute", "--policy.gripper_head=continuous",
                 "--policy.action_head=logistic_mixture", "--policy.num_mixtures=10", "--policy.num_bins=256",
                 "--policy.mixture_init_log_scale=0.0", "--policy.mixture_log_scale_min=-7.0",
                 *(f"--policy.{k}={str(v).lower()}" for k, v in PAPER_POLICY_NETWORK.items())]
-PAPER_RECIPE_BETA = ["--policy.beta=0.01"]
+PAPER_RECIPE_LMP = ["--policy.beta=0.01", "--policy.recognition_stride=1"]  # lmp's own fields of the paper recipe
+
+
+PIXEL_WINDOWS = ["--policy.window_sampling=uniform", "--policy.kappa_high=32", "--policy.loss_steps=0"]
 
 
 @dataclass(frozen=True)
@@ -87,6 +92,8 @@ PRESETS = {
         ablation_minutes=(30, 60), ablation_steps=15000, val_episodes_per_task=2, test_episodes_per_task=20,
         perturbations=(0.0, 0.2, 0.4), perturbed_episodes_per_task=10, cameras=("static", "gripper"),
         image_size=128, device="cuda", lanes=1, threads_per_lane=8,
+        # Scene-change windows run to 200 frames: 64 of them with two 128 px cameras would not fit in memory.
+        policy_overrides={t: PIXEL_WINDOWS for t in ("lmp", "gcbc")},
     ),
 }
 

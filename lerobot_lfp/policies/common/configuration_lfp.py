@@ -14,6 +14,8 @@ from lerobot.configs.types import FeatureType, NormalizationMode
 from lerobot.optim.optimizers import AdamConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
+from lerobot_lfp.data.scene_changes import WINDOW_SAMPLINGS
+
 ACTION_HEADS = ("logistic_mixture", "mse")
 ACTION_SAMPLING = ("sample", "mode")
 ACTION_SPACES = ("absolute", "relative")
@@ -28,6 +30,10 @@ class LfpConfig(PreTrainedConfig):
     # Windows.
     kappa_low: int = 16
     kappa_high: int = 32
+    # How a window's kappa is drawn: "uniform", U{kappa_low..kappa_high} (the paper's), or "scene_change", bounded
+    # by the end of the first scene change that ends at least kappa_low frames after the window's start
+    # (`lerobot_lfp.data.scene_changes`; needs the playground's object coordinates in observation.state).
+    window_sampling: str = "uniform"
     # Steps closer than this to the window's goal frame are left out of the loss, so every trained step sees a
     # goal at least this many steps ahead (0: every step up to the goal, the paper's).
     min_goal_offset: int = 0
@@ -46,6 +52,10 @@ class LfpConfig(PreTrainedConfig):
     rnn_hidden_dim: int = 256
     rnn_layers: int = 2
     policy_mlp_dims: tuple[int, ...] = (512, 512)
+    # With the MLP network: the loss on this many steps per window, drawn uniformly (with replacement) from the
+    # window's trained steps, instead of on every step; what keeps long windows cheap. 0: every step. The RNN
+    # always runs, and is trained, on every step of its window.
+    loss_steps: int = 0
     # What the network predicts (`action_codec`): "absolute" poses as the env takes them (the paper), or
     # "relative" offsets from the current end-effector pose, scaled by these metres / radians to [-1, 1].
     action_space: str = "relative"
@@ -100,12 +110,16 @@ class LfpConfig(PreTrainedConfig):
         if not 0 <= self.min_goal_offset < self.kappa_low:
             raise ValueError(f"need 0 <= min_goal_offset < kappa_low, got min_goal_offset={self.min_goal_offset}, "
                              f"kappa_low={self.kappa_low}")
+        if self.window_sampling not in WINDOW_SAMPLINGS:
+            raise ValueError(f"window_sampling {self.window_sampling!r} is not one of {WINDOW_SAMPLINGS}")
         if self.action_head not in ACTION_HEADS:
             raise ValueError(f"action_head {self.action_head!r} is not one of {ACTION_HEADS}")
         if self.action_sampling not in ACTION_SAMPLING:
             raise ValueError(f"action_sampling {self.action_sampling!r} is not one of {ACTION_SAMPLING}")
         if self.policy_network not in POLICY_NETWORKS:
             raise ValueError(f"policy_network {self.policy_network!r} is not one of {POLICY_NETWORKS}")
+        if self.loss_steps < 0:
+            raise ValueError(f"loss_steps must be >= 0, got {self.loss_steps}")
         if self.action_space not in ACTION_SPACES:
             raise ValueError(f"action_space {self.action_space!r} is not one of {ACTION_SPACES}")
         if self.gripper_head not in GRIPPER_HEADS:
@@ -200,11 +214,12 @@ class LfpConfig(PreTrainedConfig):
 class PlayRecipeConfig(LfpConfig):
     """Base of the play policies (lmp, gcbc), so the two differ only by the plan; not registered itself.
 
-    Their defaults are the play recipe that won results/recipe/'s head-to-head on validation cases (gcbc, 144
-    episodes, 2 seeds: 12-21 points ahead of the GRU at 6k and 9k steps, tied at 3k): an MLP policy network fed
-    goal - state, chunks of 16 actions executed whole, trained on steps at least 16 steps before their goal.
-    configs/*_paper.json, *_pixels.json and the study's paper recipe (`study.presets.PAPER_POLICY_NETWORK`)
-    pin the paper's GRU with one action a step instead.
+    Their defaults are the play recipe that won results/recipe/'s trials on validation cases: an MLP policy network
+    fed goal - state, chunks of 16 actions executed whole, trained on steps at least 16 steps before their goal
+    (session 2's head-to-head); windows bounded by the first scene change after their start, up to 200 frames,
+    with the loss on 16 drawn steps of each, and the continuous head's loss weighted 25x against the gripper's
+    (session 3). configs/*_paper.json, *_pixels.json and the study's paper recipe
+    (`study.presets.PAPER_POLICY_NETWORK`) pin the paper's GRU with one action a step on uniform windows instead.
     """
 
     policy_network: str = "mlp"
@@ -212,4 +227,8 @@ class PlayRecipeConfig(LfpConfig):
     chunk_size: int = 16
     n_action_steps: int = 16
     kappa_low: int = 17
+    kappa_high: int = 200
     min_goal_offset: int = 16
+    window_sampling: str = "scene_change"
+    loss_steps: int = 16
+    continuous_loss_weight: float = 25.0

@@ -16,11 +16,13 @@ from __future__ import annotations
 
 import logging
 
+import numpy as np
 import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 from torch import Tensor, nn
 
+from lerobot_lfp.data.scene_changes import object_thresholds, scene_change_horizons
 from lerobot_lfp.policies.common.action_codec import ActionCodec
 from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
 from lerobot_lfp.policies.common.encoders import MLP, PerceptionEncoder
@@ -33,15 +35,20 @@ from lerobot_lfp.policies.common.logistic_mixture import (
 from lerobot_lfp.policies.common.processor_lfp import EE_POSE
 
 
-def window_lengths(valid: Tensor, kappa_low: int, kappa_high: int, generator: torch.Generator | None = None
-                   ) -> Tensor:
-    """Each window's kappa: its unpadded length if it ends in padding, else a draw from U{kappa_low..kappa_high}.
+def window_lengths(valid: Tensor, kappa_low: int, kappa_high: int, generator: torch.Generator | None = None,
+                   caps: Tensor | None = None) -> Tensor:
+    """Each window's kappa: its unpadded length if it ends in padding, else a draw from U{kappa_low..kappa_high}
+    (..min(kappa_high, caps) with per-window `caps` (B,), e.g. scene-change horizons).
 
     A padded window was cut by a sampler that drew its kappa already: drawing again would make the effective
     kappa the smaller of two draws, skewed short.
     """
     b, k = valid.shape
-    drawn = torch.randint(kappa_low, min(kappa_high, k) + 1, (b,), generator=generator, device="cpu")
+    high = torch.full((b,), min(kappa_high, k), dtype=torch.long)
+    if caps is not None:
+        high = torch.minimum(high, caps.cpu().long()).clamp(min=kappa_low)
+    u = torch.rand(b, generator=generator, dtype=torch.float64)
+    drawn = kappa_low + (u * (high - kappa_low + 1)).long().clamp(max=high - kappa_low)
     available = valid.long().sum(dim=1).clamp(min=1)
     return torch.where(available < k, available, drawn.to(valid.device))
 
@@ -55,6 +62,32 @@ def gather_frame(x: Tensor, index: Tensor) -> Tensor:
     """x (B, K, ...) -> (B, ...) at per-row time `index` (B,)."""
     idx = index.view(-1, *([1] * (x.dim() - 1))).expand(-1, 1, *x.shape[2:])
     return x.gather(1, idx).squeeze(1)
+
+
+def gather_steps(x: Tensor, steps: Tensor) -> Tensor:
+    """x (B, K, ...) -> (B, T, ...) at per-row times `steps` (B, T)."""
+    idx = steps.view(*steps.shape, *([1] * (x.dim() - 2))).expand(-1, -1, *x.shape[2:])
+    return x.gather(1, idx)
+
+
+def gather_images(images: dict[str, Tensor], index: Tensor) -> dict[str, Tensor]:
+    return {key: gather_frame(v, index) for key, v in images.items()}
+
+
+def loss_steps(mask: Tensor, n: int) -> Tensor:
+    """(B, n) steps drawn uniformly, with replacement, from each window's steps where `mask` (B, K) is True."""
+    weights = mask.float()
+    empty = weights.sum(1) == 0
+    weights[empty, 0] = 1.0  # a window with no eligible step (cannot happen for kappa >= kappa_low) keeps step 0
+    return torch.multinomial(weights, n, replacement=True)
+
+
+def normalised_move_thresholds(dataset_meta) -> tuple[np.ndarray, np.ndarray]:
+    """The scene-change columns of observation.state and their thresholds in normalised (mean-std) units."""
+    names = dataset_meta.features.get(OBS_STATE, {}).get("names") or []
+    columns, thresholds = object_thresholds(names)
+    std = np.asarray(dataset_meta.stats[OBS_STATE]["std"], dtype=np.float64).reshape(-1)[columns]
+    return columns, thresholds / np.maximum(std, 1e-8)
 
 
 def check_episode_lengths(dataset_meta, config: LfpConfig) -> None:
@@ -196,6 +229,9 @@ class LfpPolicy(PreTrainedPolicy):
         self.config = config
         num_tasks = len(config.task_names) if self.use_task else 0
         self.net = SequencePolicyNet(config, self.use_goal, self.use_plan, num_tasks)
+        self._scene_columns = self._scene_thresholds = None
+        if config.window_sampling == "scene_change" and dataset_meta is not None:
+            self._scene_columns, self._scene_thresholds = normalised_move_thresholds(dataset_meta)
         self.reset()
 
     # ----- LeRobot API -----------------------------------------------------------------------------
@@ -246,27 +282,44 @@ class LfpPolicy(PreTrainedPolicy):
         actions = batch[ACTION]
         b, k = actions.shape[:2]
         valid = ~batch.get(f"{ACTION}_is_pad", torch.zeros(b, k, dtype=torch.bool, device=actions.device))
-        kappa = window_lengths(valid, cfg.kappa_low, cfg.kappa_high)
+        kappa = window_lengths(valid, cfg.kappa_low, cfg.kappa_high, caps=self._scene_change_caps(batch, valid))
         mask = step_mask(kappa - cfg.min_goal_offset, k) & valid  # steps at least min_goal_offset before the goal
-        features = self.net.encode(state, self._images(batch))
-        goal = gather_frame(features, kappa - 1) if self.use_goal else None
+        drawn = cfg.loss_steps and cfg.policy_network == "mlp"
+        steps = loss_steps(mask, cfg.loss_steps) if drawn else None  # (B, n), or every step
+        images = self._images(batch)
+        stride = getattr(cfg, "recognition_stride", 1)
+        if steps is None:
+            step_state = state
+            features = self.net.encode(state, images)
+            goal = gather_frame(features, kappa - 1)
+            recognized = features[:, ::stride]
+        else:  # encode only what is used: the drawn steps, the goal, and for the plan every stride-th frame
+            step_state = gather_steps(state, steps)
+            features = self.net.encode(step_state, {key: gather_steps(v, steps) for key, v in images.items()})
+            goal = (self.net.encode(gather_frame(state, kappa - 1), gather_images(images, kappa - 1))
+                    if self.use_goal or self.use_plan else None)
+            recognized = (self.net.encode(state[:, ::stride], {key: v[:, ::stride] for key, v in images.items()})
+                          if self.use_plan else None)
         z, kl = None, None
         if self.use_plan:
-            mu_q, log_std_q = self.net.recognize(features, kappa)
-            mu_p, log_std_p = self.net.propose(features[:, 0], gather_frame(features, kappa - 1))
+            mu_q, log_std_q = self.net.recognize(recognized, (kappa + stride - 1) // stride)
+            mu_p, log_std_p = self.net.propose(recognized[:, 0], goal)
             kl = diagonal_gaussian_kl(mu_q, log_std_q, mu_p, log_std_p)
             if plan == "proposal":
                 z = mu_p
             else:  # reparameterised sample while training; the posterior mean when evaluating a loss
                 z = mu_q + log_std_q.exp() * torch.randn_like(mu_q) if self.training else mu_q
+        goal = goal if self.use_goal else None
         task = self._task_ids(batch, b, actions.device) if self.use_task else None
-        difference = gather_frame(state, kappa - 1)[:, None] - state if self.net.use_difference else None
+        if steps is not None:  # the policy network ran only at the drawn steps (memoryless, so exact)
+            mask = torch.ones_like(steps, dtype=torch.bool)
+        difference = gather_frame(state, kappa - 1)[:, None] - step_state if self.net.use_difference else None
         hidden, _ = self.net.rnn(self.net.policy_step_inputs(features, goal, z, task, difference))
-        continuous, gripper, in_chunk = self._chunk_targets(actions, batch.get(EE_POSE), valid, kappa)
-        nll = self.config.continuous_loss_weight * self._action_nll(hidden, continuous)  # (B, K, H)
+        continuous, gripper, in_chunk = self._chunk_targets(actions, batch.get(EE_POSE), valid, kappa, steps)
+        nll = self.config.continuous_loss_weight * self._action_nll(hidden, continuous)  # (B, T, H)
         accuracy = None
         if gripper is not None:
-            logit = self.net.gripper_head(hidden)  # (B, K, H)
+            logit = self.net.gripper_head(hidden)  # (B, T, H)
             nll = nll + nn.functional.binary_cross_entropy_with_logits(logit, gripper, reduction="none")
             hits = ((logit[..., 0] > 0).float() == gripper[..., 0]).float()  # the next action's
             accuracy = (hits * mask).sum(1) / mask.sum(1).clamp(min=1)
@@ -274,18 +327,35 @@ class LfpPolicy(PreTrainedPolicy):
         per_window = (nll * weight).sum((1, 2)) / weight.sum((1, 2)).clamp(min=1)
         return {"action_loss": per_window, "kappa": kappa, "kl": kl, "gripper_accuracy": accuracy}
 
-    def _chunk_targets(self, actions: Tensor, ee_pose: Tensor | None, valid: Tensor, kappa: Tensor
-                       ) -> tuple[Tensor, Tensor | None, Tensor]:
-        """Targets of every step's chunk: (B, K, H, c), gripper (B, K, H) or None, and (B, K, H) True where the
-        action j steps ahead lies inside the window's kappa steps and is not padding."""
+    def _scene_change_caps(self, batch: dict[str, Tensor], valid: Tensor) -> Tensor | None:
+        """Scene-change horizons of full windows (LeRobot's own loader) when kappa is drawn here; else None."""
+        if self.config.window_sampling != "scene_change" or not valid.all():
+            return None  # uniform draws, or windows a sampler already cut (InMemoryWindows bounds them itself)
+        if self._scene_columns is None:
+            raise ValueError("window_sampling='scene_change' with full windows needs the dataset's state names and "
+                             "stats: build the policy with dataset_meta (lerobot-train does)")
+        state = batch[OBS_STATE].detach().cpu().numpy()  # normalised: the thresholds are divided by the std
+        b, k = state.shape[:2]
+        starts = np.arange(b) * k
+        caps = scene_change_horizons(state.reshape(b * k, -1), starts, starts + k, self._scene_columns,
+                                     self._scene_thresholds, self.config.kappa_low, self.config.kappa_high)
+        return torch.from_numpy(caps[starts])
+
+    def _chunk_targets(self, actions: Tensor, ee_pose: Tensor | None, valid: Tensor, kappa: Tensor,
+                       steps: Tensor | None = None) -> tuple[Tensor, Tensor | None, Tensor]:
+        """Targets of the chunk of every step (or of `steps` (B, T)): (B, T, H, c), gripper (B, T, H) or None, and
+        (B, T, H) True where the action j steps ahead lies inside the window's kappa steps and is not padding."""
         b, k = actions.shape[:2]
         h = self.config.chunk_size
-        ahead = torch.arange(k, device=actions.device)[:, None] + torch.arange(h, device=actions.device)  # (K, H)
+        if steps is None:
+            steps = torch.arange(k, device=actions.device).expand(b, -1)
+        ahead = steps[..., None] + torch.arange(h, device=actions.device)  # (B, T, H)
         index = ahead.clamp(max=k - 1)
-        in_chunk = (ahead < k) & valid[:, index] & (ahead[None] < kappa[:, None, None])
-        pose = None if ee_pose is None else ee_pose[:, :, None, :].expand(-1, -1, h, -1)
+        rows = torch.arange(b, device=actions.device)[:, None, None]
+        in_chunk = (ahead < k) & valid[rows, index] & (ahead < kappa[:, None, None])
+        pose = None if ee_pose is None else gather_steps(ee_pose, steps)[:, :, None, :].expand(-1, -1, h, -1)
         reach = torch.arange(1, h + 1, device=actions.device, dtype=actions.dtype)[:, None]
-        continuous, gripper = self.net.codec.encode(actions[:, index], pose, reach)
+        continuous, gripper = self.net.codec.encode(actions[rows, index], pose, reach)
         return continuous, gripper, in_chunk
 
     @torch.no_grad()

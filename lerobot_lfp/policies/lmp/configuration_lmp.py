@@ -22,6 +22,9 @@ class LMPConfig(PlayRecipeConfig):
     latent_dim: int = 32
     recognition_hidden_dim: int = 128
     proposal_hidden_dims: tuple[int, ...] = (256, 256)
+    # Plan recognition reads every this-many-th frame of the window (1: all, the paper's), which keeps the play
+    # recipe's windows of up to 200 frames cheap.
+    recognition_stride: int = 4
     beta: float = 0.01  # KL weight, < 1 as in the paper
     kl_warmup_steps: int = 0  # beta ramps linearly from 0 over this many optimizer steps
     free_bits: float = 0.0  # nats per window of KL that are not penalised
@@ -29,6 +32,6 @@ class LMPConfig(PlayRecipeConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        if self.beta < 0 or self.latent_dim < 1 or self.replan_every < 1:
-            raise ValueError(f"need beta >= 0, latent_dim >= 1, replan_every >= 1; got {self.beta}, "
-                             f"{self.latent_dim}, {self.replan_every}")
+        if self.beta < 0 or self.latent_dim < 1 or self.replan_every < 1 or self.recognition_stride < 1:
+            raise ValueError(f"need beta >= 0, latent_dim >= 1, replan_every >= 1, recognition_stride >= 1; got "
+                             f"{self.beta}, {self.latent_dim}, {self.replan_every}, {self.recognition_stride}")

@@ -1,0 +1,80 @@
+"""Where play's scene changes end, from the state alone: the horizon of scene-change-bounded hindsight windows.
+
+A change is a run of frames in which an object moves (a coordinate of the block by more than 1 mm or its
+orientation, the sliding door or the drawer by more than 0.5 mm a frame) or a light toggles; pauses of up to `gap`
+frames inside a run belong to it. For each frame t, `scene_change_horizons` gives the number of frames from t to
+the end of the first change that ends at least `low` frames after t (capped at `cap`). A window that starts at t
+and is no longer than that holds at most one finished change at its goal: the approach, the contact and the change
+itself, which is what a test case's goal shows (one task done), while plain U{low..high} windows are either too
+short to see an approach through or long enough to hold several changes in an order the goal does not tell.
+No labels and no segmentation are used: only `observation.state`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+WINDOW_SAMPLINGS = ("uniform", "scene_change")  # how a hindsight window's kappa is drawn
+
+# The playground's object coordinates in observation.state (`lerobot_lfp.envs.scene.STATE_NAMES`) and how far
+# each must move in one frame to count as moving.
+MOVE_THRESHOLDS = {
+    **{n: 1e-3 for n in ("block_x", "block_y", "block_z")},  # metres
+    **{n: 5e-3 for n in ("block_qw", "block_qx", "block_qy", "block_qz")},  # quaternion components
+    "door": 5e-4, "drawer": 5e-4,  # metres
+    **{n: 0.5 for n in ("light_red", "light_green", "light_blue")},  # a toggle (0 <-> 1)
+}
+
+
+def object_thresholds(state_names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """(columns, thresholds) of the object coordinates in a state vector with these names; a clear error when
+    some are missing."""
+    names = list(state_names)
+    missing = [n for n in MOVE_THRESHOLDS if n not in names]
+    if missing:
+        raise ValueError(f"scene-change windows need the playground's object coordinates in observation.state; "
+                         f"missing {missing} among its names {names}")
+    return (np.array([names.index(n) for n in MOVE_THRESHOLDS], dtype=np.int64),
+            np.array(list(MOVE_THRESHOLDS.values()), dtype=np.float64))
+
+
+def moving_frames(state: np.ndarray, columns: np.ndarray, thresholds: np.ndarray) -> np.ndarray:
+    """(N - 1,) bool: True where some object coordinate moves more than its threshold from frame i to i + 1."""
+    d = np.abs(np.diff(np.asarray(state, dtype=np.float64)[:, columns], axis=0))
+    return (d > thresholds).any(axis=1)
+
+
+def change_ends(moving: np.ndarray, gap: int) -> np.ndarray:
+    """Frame index just after each change's last moving frame (runs closer than `gap` frames are merged)."""
+    idx = np.flatnonzero(moving)
+    if not len(idx):
+        return np.zeros(0, dtype=np.int64)
+    breaks = np.flatnonzero(np.diff(idx) > gap)
+    return (np.append(idx[breaks], idx[-1]) + 1).astype(np.int64)
+
+
+def scene_change_horizons(state: np.ndarray, episode_from: Sequence[int], episode_to: Sequence[int],
+                          columns: np.ndarray, thresholds: np.ndarray, low: int, cap: int, gap: int = 10
+                          ) -> np.ndarray:
+    """(N,) int64: for each frame, the frames to the end of the first change ending >= `low` frames later, <= cap.
+
+    Frames with no such change in their episode get `cap`. Episodes are [from, to) ranges of `state`'s rows.
+    `thresholds` are in `state`'s units (divide by the normalizer's std for normalised states).
+    """
+    if not 1 <= low <= cap:
+        raise ValueError(f"need 1 <= low <= cap, got low={low}, cap={cap}")
+    if gap < 0:
+        raise ValueError(f"gap must be >= 0, got {gap}")
+    out = np.full(len(state), cap, dtype=np.int64)
+    for start, stop in zip(episode_from, episode_to, strict=True):
+        start, stop = int(start), int(stop)
+        ends = change_ends(moving_frames(state[start:stop], columns, thresholds), gap)
+        if not len(ends):
+            continue
+        t = np.arange(stop - start)
+        k = np.searchsorted(ends, t + low)  # the first change ending at or after t + low
+        has = k < len(ends)
+        out[start:stop] = np.where(has, np.minimum(ends[np.minimum(k, len(ends) - 1)] - t, cap), cap)
+    return out
