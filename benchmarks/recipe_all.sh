@@ -54,7 +54,18 @@ TRIALS=(
 )
 # Every gcbc / lmp trial above ran against the defaults of its day: the GRU with one action a step. Those are
 # pinned first, so each line still means what it measured (its own settings come after and win).
-OLD="policy_network=rnn chunk_size=1 n_action_steps=1 kappa_low=16 min_goal_offset=0 goal_state_difference=false"
+OLD="policy_network=rnn chunk_size=1 n_action_steps=1 kappa_low=16 min_goal_offset=0 goal_state_difference=false \
+kappa_high=32 window_sampling=uniform loss_steps=0 continuous_loss_weight=1"
+# lmp's own field of those days (the paper's: recognition over every frame).
+OLD_LMP="recognition_stride=1"
+# Session 3's trials ran against today's defaults (the play recipe below is what they made it): no pins.
+S3="--steps 3000 --tasks all --cases 8 --set window_sampling=scene_change kappa_high=200 loss_steps=16"
+NEW=(
+  "gcbc-scene200-cw25-c8|--policy gcbc $S3 continuous_loss_weight=25"
+  "gcbc-scene200-cw25-c8-s1|--policy gcbc $S3 continuous_loss_weight=25 --seed 1"
+  "gcbc-scene200-cw25-lr1e-3-c8|--policy gcbc $S3 continuous_loss_weight=25 optimizer_lr=0.001"
+  "lmp-scene200-cw25-stride4-c8|--policy lmp $S3 continuous_loss_weight=25 recognition_stride=4"
+)
 # The plain-MLP references of the README (one line each, ~1 min): what 100 / 400 grasp_lift demos allow.
 MLP=(
   "--rel 2" "--rel 2 --dims 0-7,15-21" "--rel 2 --n 400" "--rel 2 --n 400 --dims 0-7,15-21"
@@ -78,21 +89,32 @@ GCMLP=(
   "gcmlp-60-chunk16-exec16-c8-fixedscale|--cases 8 --chunk 16 --exec 16 --fixed-scale"
   "gcmlp-60-chunk16-exec16-c8-g1-32|--cases 8 --chunk 16 --exec 16 --goal-low 1 --goal-high 32"
   "gcmlp-60-chunk16-exec16-c8-nodiff|--cases 8 --chunk 16 --exec 16 --no-diff"
+  # session 3: goals up to the end of the first scene change (--until-event), half or all of the samples
+  "gcmlp-60-chunk16-ue200-c8|--cases 8 --chunk 16 --exec 16 --until-event 200"
+  "gcmlp-60-chunk16-ue200-c8-s1|--cases 8 --chunk 16 --exec 16 --until-event 200 --seed 1"
+  "gcmlp-60-chunk16-ue200-mix05-c8|--cases 8 --chunk 16 --exec 16 --until-event 200 --event-mix 0.5"
+  "gcmlp-60-chunk16-ue200-mix05-c8-s1|--cases 8 --chunk 16 --exec 16 --until-event 200 --event-mix 0.5 --seed 1"
+  "gcmlp-180-chunk16-ue200-mix05-c8|--minutes 180 --cases 8 --chunk 16 --exec 16 --until-event 200 --event-mix 0.5"
+  "gcmlp-180-chunk16-ue200-mix05-c8-s1|--minutes 180 --cases 8 --chunk 16 --exec 16 --until-event 200 --event-mix 0.5 --seed 1"
+  "gcmlp-60-chunk16-ue200-mix05-20k-c8|--steps 20000 --cases 8 --chunk 16 --exec 16 --until-event 200 --event-mix 0.5"
+  "gcmlp-60-chunk16-ue200-mix05-20k-c8-s1|--steps 20000 --cases 8 --chunk 16 --exec 16 --until-event 200 --event-mix 0.5 --seed 1"
 )
 if [[ -z "${1:-}" || "${1:-}" == gcmlp* ]]; then
   for g in "${GCMLP[@]}"; do [[ -n "${1:-}" && "${g%%|*}" != "$1"* ]] && continue; $GC ${g#*|} --name "${g%%|*}" 2>/dev/null; done
 fi
 run() {
   local name=${1%%|*} args=${1#*|}
-  if [[ $args == *"--policy gcbc"* || $args == *"--policy lmp"* ]]; then
-    if [[ $args == *"--set "* ]]; then args=${args/--set /--set $OLD }; else args="$args --set $OLD"; fi
+  if [[ ${2:-} != new && ( $args == *"--policy gcbc"* || $args == *"--policy lmp"* ) ]]; then
+    local pins=$OLD
+    [[ $args == *"--policy lmp"* ]] && pins="$OLD $OLD_LMP"
+    if [[ $args == *"--set "* ]]; then args=${args/--set /--set $pins }; else args="$args --set $pins"; fi
   fi
   echo "== $name"; $T $args --name "$name" 2>/dev/null
 }
 pids=()
-for t in "${TRIALS[@]}"; do
-  [[ -n "${1:-}" && "${t%%|*}" != "$1"* ]] && continue
-  run "$t" &
+for t in "${TRIALS[@]}" "${NEW[@]/#/new:}"; do
+  [[ -n "${1:-}" && "${t#new:}" != "$1"* ]] && continue
+  if [[ $t == new:* ]]; then run "${t#new:}" new & else run "$t" & fi
   pids+=($!)
   if (( ${#pids[@]} == 2 )); then wait "${pids[0]}"; pids=("${pids[1]}"); fi
 done
