@@ -107,9 +107,9 @@ def make_window_dataset(cfg, holdout: float = 0.0, held_out: dict | None = None)
     """
     from lerobot.configs.types import FeatureType
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
-    from lerobot.datasets.utils import dataset_to_policy_features
 
     from lerobot_lfp.data.windows import InMemoryWindows
+    from lerobot_lfp.lerobot_compat import dataset_to_policy_features
 
     if cfg.policy.type not in FAST_PATH_POLICIES:
         raise ValueError(f"lerobot-lfp train serves windows to {FAST_PATH_POLICIES}, not {cfg.policy.type!r}; "

@@ -24,6 +24,21 @@ def test_gym_make_and_spaces():
     env.close()
 
 
+@pytest.mark.parametrize("cameras", [(), ("static", "gripper")])
+def test_gymnasium_env_checker_passes(cameras):
+    """gymnasium's own checker, which also catches observations that share arrays between calls."""
+    from gymnasium.utils.env_checker import check_env
+
+    env = PlaygroundEnv(task="push_red_button", cameras=cameras, image_size=32)
+    check_env(env, skip_render_check=False)
+    first = env.reset(seed=0)[0]
+    if cameras:
+        first["pixels"]["goal_static"][:] = 0  # a consumer editing one observation ...
+        after = env.step(env.action_space.sample())[0]
+        assert after["pixels"]["goal_static"].any()  # ... leaves the next one's goal as it was
+    env.close()
+
+
 def test_reset_is_deterministic_and_seeds_differ():
     env = PlaygroundEnv(task="grasp_lift", cameras=())
     a = env.reset(seed=3)[0]["agent_pos"]

@@ -320,12 +320,12 @@ class EpisodeWriter:
         return self._ds
 
     def _check_compatible(self, info: dict) -> None:
-        from lerobot.datasets.utils import DEFAULT_FEATURES
+        from lerobot_lfp.lerobot_compat import default_features
 
         diffs = []
         if int(info.get("fps", -1)) != self.fps:
             diffs.append(f"fps: dataset has {info.get('fps')}, requested {self.fps}")
-        stored = {k: v for k, v in info.get("features", {}).items() if k not in DEFAULT_FEATURES}
+        stored = {k: v for k, v in info.get("features", {}).items() if k not in default_features()}
         missing = sorted(set(stored) - set(self._features))
         extra = sorted(set(self._features) - set(stored))
         if missing:
@@ -600,11 +600,12 @@ class EpisodeWriter:
 
 def _normalise_features(features: dict, use_videos: bool) -> dict[str, dict]:
     """Deep-copy the caller's features (LeRobot mutates them) and map video->image without videos."""
-    from lerobot.datasets.utils import DEFAULT_FEATURES
+    from lerobot_lfp.lerobot_compat import default_features
+
 
     out = {}
     for key, ft in features.items():
-        if key in DEFAULT_FEATURES:
+        if key in default_features():
             raise ValueError(f"{key!r} is added by LeRobot itself; remove it from features")
         ft = copy.deepcopy(dict(ft))
         ft.pop("info", None)

@@ -148,7 +148,8 @@ class PlaygroundEnv(gym.Env):
         obs = {"agent_pos": self.scene.observation_state(), "robot_state": {"goal_state": self._goal_state.copy()}}
         if self.cameras:
             pixels = self._render_cameras()
-            pixels.update({f"goal_{c}": img for c, img in self._goal_images.items()})
+            # A fresh copy each step: a consumer that edits one observation must not edit the goal of the next.
+            pixels.update({f"goal_{c}": img.copy() for c, img in self._goal_images.items()})
             obs["pixels"] = pixels
         return obs
 

@@ -1,0 +1,42 @@
+"""The seam between lerobot_lfp and the two LeRobots it runs on: 0.4.4 (Python 3.11) and 0.6.x (Python >= 3.12).
+
+Every name whose home differs between the two versions is looked up here, once, and the rest of the package
+imports it from this module. Imports stay lazy (inside functions) where LeRobot is heavy to import.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+from typing import Any
+
+
+@cache
+def lerobot_version() -> tuple[int, int]:
+    """(major, minor) of the installed LeRobot."""
+    from importlib.metadata import version
+
+    major, minor = version("lerobot").split(".")[:2]
+    return int(major), int(minor)
+
+
+def is_lerobot_06() -> bool:
+    return lerobot_version() >= (0, 5)
+
+
+def default_features() -> dict[str, Any]:
+    """LeRobot's per-frame bookkeeping columns (index, timestamp, ...): `lerobot.datasets.utils` in 0.4.4,
+    `lerobot.utils.constants` in 0.6."""
+    try:
+        from lerobot.utils.constants import DEFAULT_FEATURES
+    except ImportError:
+        from lerobot.datasets.utils import DEFAULT_FEATURES
+    return DEFAULT_FEATURES
+
+
+def dataset_to_policy_features(features: dict[str, dict]) -> dict:
+    """`lerobot.datasets.utils` in 0.4.4, `lerobot.utils.feature_utils` in 0.6."""
+    try:
+        from lerobot.utils.feature_utils import dataset_to_policy_features as convert
+    except ImportError:
+        from lerobot.datasets.utils import dataset_to_policy_features as convert
+    return convert(features)
