@@ -209,8 +209,11 @@ def main(argv: list[str] | None = None) -> None:
     saved = sys.argv
     sys.argv = ["lerobot-train", *args]
     try:
+        # lerobot-train hides its progress bar only under slurm; a log file (no terminal) gets no bar either,
+        # else every redraw lands in it (about 10 MB for one of the study's runs).
         with (mock.patch.object(lerobot_train, "make_dataset", make_dataset),
-              mock.patch.object(lerobot_train, "update_policy", update_policy)):
+              mock.patch.object(lerobot_train, "update_policy", update_policy),
+              mock.patch.object(lerobot_train, "inside_slurm", lambda: not sys.stderr.isatty())):
             lerobot_train.main()
     finally:
         sys.argv = saved

@@ -143,6 +143,7 @@ def test_lerobot_lfp_eval_writes_per_task_success_with_intervals(zero_ckpt, tmp_
            "--eval.batch_size=1", f"--output_dir={out}", f"--rerun={tmp_path / 'eval.rrd'}"]
     r = subprocess.run(cmd, env=subprocess_env, capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
+    assert "Running rollout" not in r.stderr  # lerobot-eval's per-step bars stay out of a log file
     info = json.loads((out / "eval_info.json").read_text())
     report = info["report"]
     assert list(report["per_task"]) == list(TASKS)

@@ -111,6 +111,7 @@ def test_lerobot_lfp_train_fast_path_takes_lerobot_train_arguments(datasets, tmp
         assert all(np.isfinite(r[key]) for r in rows), key
     assert 0.0 <= rows[-1]["val_gripper_accuracy"] <= 1.0
     assert "validation step=20" in proc.stderr + proc.stdout
+    assert "Training:" not in proc.stderr  # no progress-bar redraws when the output is not a terminal
     bad = subprocess.run([str(bin_dir / "lerobot-lfp"), "train", "--policy.type=act", "--dataset.repo_id=t/play",
                           f"--dataset.root={datasets / 'play'}", f"--output_dir={tmp_path / 'bad'}",
                           "--policy.push_to_hub=false", "--steps=1"],

@@ -8,6 +8,7 @@ hold 18 sets of renderers.
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -155,9 +156,11 @@ def evaluate(loaded: LoadedPolicy, env_cfg, tasks: list[str], episodes_per_task:
     (per-task success with 95% intervals and the average) and, with `record_actions`, "retries". With a
     `recorder`, the first episode of each task is recorded for rerun.
     """
+    from unittest import mock
+
     import torch
     from lerobot.envs.factory import make_env_pre_post_processors
-    from lerobot.scripts.lerobot_eval import eval_policy
+    from lerobot.scripts import lerobot_eval
     from lerobot.utils.random_utils import set_seed
 
     if episodes_per_task < 1:
@@ -171,11 +174,13 @@ def evaluate(loaded: LoadedPolicy, env_cfg, tasks: list[str], episodes_per_task:
         log: dict | None = {} if record_actions else None
         env = make_task_env(env_cfg, task, min(batch_size, episodes_per_task), log, recorder, loaded.policy)
         try:
-            with torch.no_grad():
-                info = eval_policy(env, loaded.policy, env_pre, env_post, loaded.preprocessor, loaded.postprocessor,
-                                   n_episodes=episodes_per_task, max_episodes_rendered=videos_per_task,
-                                   videos_dir=None if videos_dir is None else Path(videos_dir) / task,
-                                   start_seed=seed)
+            # lerobot-eval hides its per-step bars only under slurm; without a terminal they would fill the log.
+            with torch.no_grad(), mock.patch.object(lerobot_eval, "inside_slurm", lambda: not sys.stderr.isatty()):
+                info = lerobot_eval.eval_policy(env, loaded.policy, env_pre, env_post, loaded.preprocessor,
+                                                loaded.postprocessor, n_episodes=episodes_per_task,
+                                                max_episodes_rendered=videos_per_task,
+                                                videos_dir=None if videos_dir is None else Path(videos_dir) / task,
+                                                start_seed=seed)
         finally:
             env.close()
         episodes = info["per_episode"]
