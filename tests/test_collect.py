@@ -58,6 +58,7 @@ def test_play_state_only_dataset(tmp_path, bin_dir, subprocess_env):
 
 def test_demos_with_cameras_and_random(tmp_path, bin_dir, subprocess_env):
     demos = tmp_path / "demos"
+    quiet_by_default = {k: v for k, v in subprocess_env.items() if k != "SVT_LOG"}  # not set by the user
     proc = _run(
         _lfp(
             bin_dir,
@@ -75,9 +76,10 @@ def test_demos_with_cameras_and_random(tmp_path, bin_dir, subprocess_env):
             "32",
             "--no-progress",
         ),
-        subprocess_env,
+        quiet_by_default,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "Svt[" not in proc.stderr  # the AV1 encoder's banner, once per video, stays out of the log
     ds = _load(demos, "test/demos")
     assert ds.meta.total_episodes == 2
     tasks = {ds[int(i)]["task"] for i in (0, len(ds) - 1)}

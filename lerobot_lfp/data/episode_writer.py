@@ -101,6 +101,8 @@ class EpisodeWriter:
         self.fps = int(fps)
         self.use_videos = use_videos
         self.video_backend = video_backend
+        if use_videos:  # the AV1 encoder prints its banner (4 lines) for every video it opens; errors only
+            os.environ.setdefault("SVT_LOG", "1")
         self._features = _normalise_features(features, use_videos)
         self._staging = self.root / STAGING_DIRNAME
         self._ds: LeRobotDataset | None = None
