@@ -143,9 +143,10 @@ def case_fast(root: str, repo_id: str, cams: bool, seconds: float, workers_list:
     import lerobot.datasets.lerobot_dataset  # noqa: F401  (imported by from_lerobot: not part of the data's cost)
     import torch
 
+    from lerobot_lfp.data.cache_home import dataset_cache_dir
     from lerobot_lfp.data.windows import InMemoryWindows
 
-    cache = Path(root) / ".lfp_cache"
+    cache = dataset_cache_dir(root)
     out: dict = {"rss_after_import": _proc_status()}
     image_keys = CAMS if cams else None
     if cams and rebuild_cache:
@@ -489,7 +490,7 @@ def render_readme(r: dict) -> str:
         f"| frames | {sf['frames']:,} | {imf['frames']:,} |",
         f"| state + action tensors in RAM | {sf['nbytes']['ram'] / mib:.1f} MiB | "
         f"{imf['nbytes']['ram'] / mib:.1f} MiB |",
-        f"| image memmap on disk (`<root>/.lfp_cache/`) | - | {imf['memmap_files_bytes'] / mib:,.0f} MiB |",
+        f"| image memmap on disk (`lerobot-lfp cache`) | - | {imf['memmap_files_bytes'] / mib:,.0f} MiB |",
         f"| peak RSS of the process (VmHWM) | {sf['rss_end']['VmHWM']:,.0f} MiB | {imf['rss_end']['VmHWM']:,.0f} MiB |",
         f"| of which after `import torch, lerobot` | {sf['rss_after_import']['VmHWM']:,.0f} MiB | "
         f"{imf['rss_after_import']['VmHWM']:,.0f} MiB |",

@@ -62,6 +62,10 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--seed", type=int, default=0)
     _viz_parsers(sub)
     _hub_parsers(sub)
+    cache = sub.add_parser("cache", help="what lerobot-lfp derived from datasets (decoded camera frames): list "
+                           "with sizes, or clear")
+    cache.add_argument("--clear", action="store_true", help="remove the caches (all, or --root's)")
+    cache.add_argument("--root", type=Path, default=None, help="only the cache of this dataset root")
     return parser
 
 
@@ -147,6 +151,21 @@ def _hub(args: argparse.Namespace) -> None:
     print(done)
 
 
+def _cache(args: argparse.Namespace) -> None:
+    from lerobot_lfp.data.cache_home import cache_entries, cache_home, clear_cache
+
+    if args.clear:
+        removed = clear_cache(args.root)
+        print(f"removed {len(removed)} cache folder(s), {sum(e.bytes for e in removed) / 2**20:,.1f} MiB")
+        return
+    wanted = None if args.root is None else str(args.root.resolve())
+    entries = [e for e in cache_entries() if wanted is None or e.root == wanted]
+    print(f"cache home: {cache_home()} (set LEROBOT_LFP_CACHE to move it)")
+    for e in entries:
+        print(f"{e.bytes / 2**20:12,.1f} MiB  {e.root}  ({e.folder.name})")
+    print(f"{sum(e.bytes for e in entries) / 2**20:12,.1f} MiB in {len(entries)} dataset cache(s)")
+
+
 def parse_tasks(text: str) -> list[str]:
     from lerobot_lfp.envs.tasks import TASKS, check_task_name
 
@@ -211,6 +230,8 @@ def main(argv: list[str] | None = None) -> int:
             _viz(args)
         elif args.command == "hub":
             _hub(args)
+        elif args.command == "cache":
+            _cache(args)
         elif args.command == "reproduce":
             from lerobot_lfp.study.cli_reproduce import run as reproduce
 

@@ -3,11 +3,14 @@
 import os
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
+# Derived caches (decoded camera frames) go to a folder of this run, never to the user's cache home.
+os.environ["LEROBOT_LFP_CACHE"] = tempfile.mkdtemp(prefix="lerobot_lfp_cache_")
 
 import pytest  # noqa: E402
 import torch  # noqa: E402

@@ -4,6 +4,7 @@ interrupted transfers (SIGKILL mid-request) that a rerun completes; clear errors
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import time
@@ -78,9 +79,10 @@ def _run(cmd, env, ok=True):
 
 
 def _tree(root: Path) -> dict[str, bytes]:
-    """Every file under root except huggingface_hub's download bookkeeping and the repo's .gitattributes."""
+    """Every file under root except huggingface_hub's download bookkeeping, the repo's .gitattributes and an
+    older version's derived cache."""
     return {str(p.relative_to(root)): p.read_bytes() for p in sorted(root.rglob("*"))
-            if p.is_file() and ".cache" not in p.parts and p.name != ".gitattributes"}
+            if p.is_file() and not {".cache", ".lfp_cache"} & set(p.parts) and p.name != ".gitattributes"}
 
 
 def _assert_same_dataset(a: Path, b: Path) -> None:
@@ -98,7 +100,14 @@ def _assert_same_dataset(a: Path, b: Path) -> None:
 
 
 def test_dataset_round_trip_with_tag_card_and_video(data, hub, tmp_path, bin_dir):
+    from lerobot_lfp.data.windows import InMemoryWindows
+
     env = _env(hub, tmp_path / "home")
+    # A dataset that has been trained on: its decoded frames are cached outside it, and a cache an older version
+    # left inside the root is not uploaded.
+    InMemoryWindows.from_lerobot("t/demos", data / "demos", image_keys=["static"], kappa_low=4, kappa_high=8)
+    (data / "demos" / ".lfp_cache").mkdir(exist_ok=True)
+    (data / "demos" / ".lfp_cache" / "observation.images.static.npy").write_bytes(b"derived")
     for name in ("play", "demos"):
         out = _run(_cli(bin_dir, "hub", "push", str(data / name), "--repo-id", f"user/{name}"), env).stdout
         assert f"to user/{name}, tagged v3.0" in out
@@ -107,8 +116,10 @@ def test_dataset_round_trip_with_tag_card_and_video(data, hub, tmp_path, bin_dir
         card = hub.files("dataset", f"user/{name}")["README.md"].decode()
         assert "lerobot_lfp" in card and f"# t/{name}" in card  # the datasets_cards/ template, not LeRobot's
         _run(_cli(bin_dir, "hub", "pull", f"user/{name}", "--root", str(tmp_path / name)), env)
+        assert not [f for f in hub.files("dataset", f"user/{name}") if ".lfp_cache" in f or f.endswith(".npy")]
         _assert_same_dataset(data / name, tmp_path / name)
     assert any(p.endswith(".mp4") for p in _tree(tmp_path / "demos"))
+    shutil.rmtree(data / "demos" / ".lfp_cache")
 
 
 def test_lerobot_train_reads_a_pushed_dataset(data, hub, tmp_path, bin_dir):

@@ -346,9 +346,16 @@ def test_image_cache_equals_lerobot_decoding(image_root, tmp_path):
     stamp = npy.stat().st_mtime_ns
     rebuilt = InMemoryWindows.from_lerobot("test/img", image_root, image_keys=["static"], cache_dir=cache)
     assert npy.stat().st_mtime_ns != stamp and np.array_equal(rebuilt.images[CAMS[0]], ds.images[CAMS[0]])
-    # the default cache lives in the dataset root
+    # the default cache lives outside the dataset root, in the root's own folder under the cache home
+    from lerobot_lfp.data.cache_home import cache_entries, cache_home, clear_cache, dataset_cache_dir
+
     InMemoryWindows.from_lerobot("test/img", image_root, image_keys=["gripper"])
-    assert (image_root / ".lfp_cache" / "observation.images.gripper.npy").is_file()
+    folder = dataset_cache_dir(image_root)
+    assert (folder / "observation.images.gripper.npy").is_file() and cache_home() in folder.parents
+    assert not [p for p in image_root.rglob("*") if ".lfp_cache" in p.parts or p.suffix == ".npy"]
+    mine = [e for e in cache_entries() if e.root == str(image_root.resolve())]
+    assert len(mine) == 1 and mine[0].bytes >= 360 * 32 * 32 * 3
+    assert clear_cache(image_root) == mine and not folder.exists()
 
 
 def test_lerobot_layout_several_episodes_per_file(tmp_path):
@@ -387,3 +394,21 @@ def test_lerobot_layout_several_episodes_per_file(tmp_path):
     tasks = {0: "task0", 1: "task1", 2: "task0"}
     assert b["task"] == [tasks[int(e)] for e in b["episode_index"]]
     assert (b["frame_index"] + b["window_length"] <= torch.tensor(lengths)[b["episode_index"]]).all()
+
+
+def test_cache_command_lists_and_clears(image_root, bin_dir, subprocess_env):
+    """`lerobot-lfp cache`: the derived caches with their dataset roots and sizes; `--clear` removes them."""
+    import subprocess
+
+    InMemoryWindows.from_lerobot("test/img", image_root, image_keys=["static"])
+
+    def cache(*args: str) -> str:
+        proc = subprocess.run([str(bin_dir / "lerobot-lfp"), "cache", *args], capture_output=True, text=True,
+                              env=subprocess_env, timeout=120)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        return proc.stdout
+
+    listed = cache()
+    assert str(image_root.resolve()) in listed and "MiB" in listed
+    assert "removed 1 cache folder(s)" in cache("--clear", "--root", str(image_root))
+    assert str(image_root.resolve()) not in cache()

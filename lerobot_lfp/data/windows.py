@@ -8,7 +8,8 @@ frame by frame and, for cameras, seeks and decodes every frame of every window f
   from the parquet files with pyarrow (0.1-0.3 s for one hour of play here; ``LeRobotDataset.hf_dataset``
   columns in torch format take ~1 s per 9,000 frames, in numpy format ~35 s for the hour);
 * each requested camera, decoded once with PyAV into a ``(N, H, W, 3)`` uint8 ``.npy`` memmap under
-  ``cache_dir`` (default ``<root>/.lfp_cache/``), reused on later runs when its fingerprint (video
+  ``cache_dir`` (default: this root's folder under ``lerobot-lfp cache``'s home, never inside the dataset
+  root, see `lerobot_lfp.data.cache_home`), reused on later runs when its fingerprint (video
   files' sizes and mtimes, frame count, shape) still matches;
 * episode boundaries (``dataset_from_index`` / ``dataset_to_index``), tasks, features and stats from
   the dataset's metadata.
@@ -44,6 +45,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from lerobot_lfp.data.cache_home import dataset_cache_dir
 from lerobot_lfp.data.scene_changes import WINDOW_SAMPLINGS, object_thresholds, scene_change_horizons
 
 logger = logging.getLogger(__name__)
@@ -288,7 +290,7 @@ class InMemoryWindows(torch.utils.data.Dataset):
 
         images, paths = {}, {}
         t1 = time.perf_counter()
-        cache = Path(cache_dir) if cache_dir is not None else root / ".lfp_cache"
+        cache = Path(cache_dir) if cache_dir is not None else (dataset_cache_dir(root) if cams else None)
         for key in cams:
             images[key], paths[key] = _load_or_build_image_cache(root, meta, key, cache)
         cache_s = time.perf_counter() - t1

@@ -26,7 +26,7 @@ from lerobot_lfp.hub.local_folder import (
 )
 
 POLICY_PATTERNS = ("*.json", "*.safetensors", "*.yaml", "*.md")
-DATASET_IGNORE = ("images/**", ".lfp_staging/**", ".cache/**")
+DATASET_IGNORE = ("images/**", ".lfp_staging/**", ".lfp_cache/**", ".cache/**")  # .lfp_cache: caches of older versions
 
 
 def check_repo_id(repo_id: str) -> str:
