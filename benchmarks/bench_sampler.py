@@ -200,11 +200,11 @@ def case_load(root: str, repo_id: str) -> dict:
     import torch
     from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
 
-    from lerobot_lfp.data.windows import _read_frames
+    from lerobot_lfp.data.frames import read_frames
 
     meta = LeRobotDatasetMetadata(repo_id, root=root)
     t0 = time.perf_counter()
-    state, action, _ = _read_frames(Path(root), meta)
+    state, action, _ = read_frames(Path(root), meta)
     pa_s = time.perf_counter() - t0
     t0 = time.perf_counter()
     lr = LeRobotDataset(repo_id, root=root, video_backend="pyav")

@@ -1,5 +1,8 @@
 """Hindsight-goal windows from play, held in memory: the fast path for Play-LMP / Play-GCBC training.
 
+Its parts: `frames` reads the state and action columns, `camera_cache` decodes the cameras into memory maps,
+`window_hash` makes item i of an epoch the same window everywhere, `scene_changes` bounds scene-change windows.
+
 LeRobot's own way to get a window (``LeRobotDataset(delta_timestamps=...)``) queries the Arrow table
 frame by frame and, for cameras, seeks and decodes every frame of every window from the video
 (~200-470 windows/s state-only here, ~20-30 with two 128 px cameras).  ``InMemoryWindows`` reads the dataset once:
@@ -34,9 +37,7 @@ Two ways to draw:
 from __future__ import annotations
 
 import bisect
-import json
 import logging
-import os
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -46,44 +47,12 @@ import numpy as np
 import torch
 
 from lerobot_lfp.data.cache_home import dataset_cache_dir
+from lerobot_lfp.data.camera_cache import load_or_build_image_cache, resolve_image_keys
+from lerobot_lfp.data.frames import ACTION_KEY, STATE_KEY, read_frames
 from lerobot_lfp.data.scene_changes import WINDOW_SAMPLINGS, object_thresholds, scene_change_horizons
+from lerobot_lfp.data.window_hash import MASK, splitmix64, splitmix64_int, uniform01
 
 logger = logging.getLogger(__name__)
-
-STATE_KEY = "observation.state"
-ACTION_KEY = "action"
-IMAGE_PREFIX = "observation.images."
-CACHE_VERSION = 1
-
-_U64 = np.uint64
-_GOLDEN = _U64(0x9E3779B97F4A7C15)
-_M1 = _U64(0xBF58476D1CE4E5B9)
-_M2 = _U64(0x94D049BB133111EB)
-
-
-def _splitmix64(x: np.ndarray) -> np.ndarray:
-    """SplitMix64 finaliser on a uint64 array (wrapping arithmetic)."""
-    with np.errstate(over="ignore"):
-        z = x + _GOLDEN
-        z = (z ^ (z >> _U64(30))) * _M1
-        z = (z ^ (z >> _U64(27))) * _M2
-        return z ^ (z >> _U64(31))
-
-
-_MASK = 2**64 - 1
-
-
-def _splitmix64_int(x: int) -> int:
-    """SplitMix64 finaliser on a Python int: the same numbers as ``_splitmix64`` on uint64 arrays."""
-    z = (x + 0x9E3779B97F4A7C15) & _MASK
-    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK
-    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK
-    return z ^ (z >> 31)
-
-
-def _uniform01(h: np.ndarray) -> np.ndarray:
-    """uint64 hash -> float64 uniform in [0, 1) (53 random bits)."""
-    return (h >> _U64(11)).astype(np.float64) * (1.0 / 9007199254740992.0)
 
 
 class InMemoryWindows(torch.utils.data.Dataset):
@@ -266,10 +235,10 @@ class InMemoryWindows(torch.utils.data.Dataset):
                 raise ValueError(
                     f"dataset at {root} has no {key!r} feature; it has: {sorted(features)}"
                 )
-        cams = _resolve_image_keys(image_keys, features)
+        cams = resolve_image_keys(image_keys, features)
 
         t0 = time.perf_counter()
-        state, action, task_index = _read_frames(root, meta)
+        state, action, task_index = read_frames(root, meta)
         load_s = time.perf_counter() - t0
 
         eps = meta.episodes
@@ -292,7 +261,7 @@ class InMemoryWindows(torch.utils.data.Dataset):
         t1 = time.perf_counter()
         cache = Path(cache_dir) if cache_dir is not None else (dataset_cache_dir(root) if cams else None)
         for key in cams:
-            images[key], paths[key] = _load_or_build_image_cache(root, meta, key, cache)
+            images[key], paths[key] = load_or_build_image_cache(root, meta, key, cache)
         cache_s = time.perf_counter() - t1
 
         tasks_df = meta.tasks  # indexed by task string, column task_index
@@ -383,10 +352,10 @@ class InMemoryWindows(torch.utils.data.Dataset):
             raise IndexError(f"index {bad} out of range for {n} windows")
         idx = np.where(idx < 0, idx + n, idx).astype(np.uint64)
         with np.errstate(over="ignore"):
-            key = _splitmix64(_splitmix64(np.array([self.seed & _MASK], dtype=np.uint64)) ^ _U64(self.epoch & _MASK))
-            h = _splitmix64(key ^ idx)
-            u_kappa = _uniform01(_splitmix64(h ^ _U64(0x1)))
-            u_start = _uniform01(_splitmix64(h ^ _U64(0x2)))
+            key = splitmix64(splitmix64(np.array([self.seed & MASK], dtype=np.uint64)) ^ np.uint64(self.epoch & MASK))
+            h = splitmix64(key ^ idx)
+            u_kappa = uniform01(splitmix64(h ^ np.uint64(0x1)))
+            u_start = uniform01(splitmix64(h ^ np.uint64(0x2)))
         if self.bounded:
             return self._bounded_windows(torch.from_numpy(u_start), torch.from_numpy(u_kappa))
         n_kappas = self.kappa_max_feasible - self.kappa_low + 1
@@ -512,10 +481,10 @@ class InMemoryWindows(torch.utils.data.Dataset):
             i += n
         if self.bounded:
             return tuple(int(x[0]) for x in self.draw([i]))
-        key = _splitmix64_int(_splitmix64_int(self.seed & _MASK) ^ (self.epoch & _MASK))
-        h = _splitmix64_int(key ^ i)
-        u_kappa = (_splitmix64_int(h ^ 1) >> 11) * (1.0 / 9007199254740992.0)
-        u_start = (_splitmix64_int(h ^ 2) >> 11) * (1.0 / 9007199254740992.0)
+        key = splitmix64_int(splitmix64_int(self.seed & MASK) ^ (self.epoch & MASK))
+        h = splitmix64_int(key ^ i)
+        u_kappa = (splitmix64_int(h ^ 1) >> 11) * (1.0 / 9007199254740992.0)
+        u_start = (splitmix64_int(h ^ 2) >> 11) * (1.0 / 9007199254740992.0)
         n_kappas = self.kappa_max_feasible - self.kappa_low + 1
         row = min(int(u_kappa * n_kappas), n_kappas - 1)
         cum = self._cum_lists[row]
@@ -577,146 +546,3 @@ def _check_kappas(kappa_low: int, kappa_high: int) -> tuple[int, int]:
     return int(kappa_low), int(kappa_high)
 
 
-def _resolve_image_keys(image_keys: Sequence[str] | None, features: dict) -> list[str]:
-    if image_keys is None:
-        return []
-    if isinstance(image_keys, str):
-        image_keys = [image_keys]
-    available = [k for k, ft in features.items() if ft.get("dtype") in ("video", "image")]
-    out = []
-    for key in image_keys:
-        full = key if key in features else IMAGE_PREFIX + key
-        if full not in available:
-            raise ValueError(f"image key {key!r} is not a camera of this dataset; available: {available}")
-        if features[full]["dtype"] != "video":
-            raise ValueError(
-                f"camera {full!r} is stored as dtype {features[full]['dtype']!r}; only 'video' cameras are cached"
-            )
-        if full not in out:
-            out.append(full)
-    return out
-
-
-def _read_frames(root: Path, meta) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """state (N, S), action (N, A) float32 and task_index (N,) int64 of every frame, in global index order."""
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    eps = meta.episodes  # the files the metadata references (not whatever else lies under data/)
-    pairs = sorted(set(zip(eps["data/chunk_index"], eps["data/file_index"], strict=True)))
-    files = [root / meta.data_path.format(chunk_index=c, file_index=f) for c, f in pairs]
-    missing = [str(f) for f in files if not f.is_file()]
-    if missing:
-        raise FileNotFoundError(f"dataset at {root}: data files listed in meta/episodes are missing: {missing[:3]}")
-    cols = [STATE_KEY, ACTION_KEY, "index", "task_index"]
-    table = pa.concat_tables([pq.read_table(f, columns=cols) for f in files])
-
-    def matrix(tab, col: str) -> np.ndarray:
-        dim = int(np.prod(meta.features[col]["shape"]))
-        flat = tab.column(col).combine_chunks().flatten().to_numpy(zero_copy_only=False)
-        return flat.astype(np.float32).reshape(-1, dim)  # a writable copy
-
-    index = table.column("index").to_numpy()
-    n = meta.total_frames
-    order = np.argsort(index, kind="stable")
-    if len(index) != n or not np.array_equal(index[order], np.arange(n)):
-        raise ValueError(
-            f"dataset at {root}: the parquet files hold {len(index)} rows whose 'index' is not 0..{n - 1} "
-            f"(meta says {n} frames); is a collection still running or was it interrupted?"
-        )
-    state, action = matrix(table, STATE_KEY), matrix(table, ACTION_KEY)
-    task = table.column("task_index").to_numpy().astype(np.int64)
-    if not np.array_equal(order, np.arange(n)):
-        state, action, task = state[order], action[order], task[order]
-    del table
-    pa.default_memory_pool().release_unused()  # else Arrow's allocator keeps the table's pages (~3x the data)
-    return np.ascontiguousarray(state), np.ascontiguousarray(action), task
-
-
-def _video_files(meta, key: str) -> list[str]:
-    """Video file of camera ``key`` for each episode (relative to the root), in episode order."""
-    eps = meta.episodes
-    chunks, files = eps[f"videos/{key}/chunk_index"], eps[f"videos/{key}/file_index"]
-    fmt = meta.video_path
-    return [fmt.format(video_key=key, chunk_index=c, file_index=f) for c, f in zip(chunks, files, strict=True)]
-
-
-def _video_fingerprint(root: Path, meta, key: str) -> dict:
-    files = sorted(set(_video_files(meta, key)))
-    out = []
-    for f in files:
-        st = (root / f).stat()
-        out.append([f, st.st_size, st.st_mtime_ns])
-    return {"files": out, "total_frames": meta.total_frames, "fps": meta.fps}
-
-
-def _load_or_build_image_cache(root: Path, meta, key: str, cache_dir: Path) -> tuple[np.ndarray, Path]:
-    """The (N, H, W, 3) uint8 memmap of camera ``key``, decoded once and reused while still valid."""
-    h, w, c = meta.features[key]["shape"]
-    shape = (meta.total_frames, int(h), int(w), int(c))
-    npy, side = cache_dir / f"{key}.npy", cache_dir / f"{key}.json"
-    want = {"version": CACHE_VERSION, "key": key, "shape": list(shape), **_video_fingerprint(root, meta, key)}
-    if npy.is_file() and side.is_file():
-        try:
-            have = json.loads(side.read_text())
-            arr = np.load(npy, mmap_mode="r")
-            if have == want and arr.shape == shape and arr.dtype == np.uint8:
-                return arr, npy
-            logger.info("image cache %s is stale (source or shape changed): rebuilding", npy)
-        except (OSError, ValueError) as e:  # truncated / corrupt: rebuild
-            logger.info("image cache %s unreadable (%s): rebuilding", npy, e)
-    cache_dir.mkdir(parents=True, exist_ok=True)
-    side.unlink(missing_ok=True)  # the sidecar is written last: no sidecar = incomplete
-    tmp = cache_dir / f"{key}.npy.tmp{os.getpid()}"
-    try:
-        arr = np.lib.format.open_memmap(tmp, mode="w+", dtype=np.uint8, shape=shape)
-        _decode_camera(root, meta, key, arr)
-        arr.flush()
-        del arr
-        os.replace(tmp, npy)
-    finally:
-        tmp.unlink(missing_ok=True)
-    tmp_side = side.with_suffix(f".json.tmp{os.getpid()}")
-    tmp_side.write_text(json.dumps(want))
-    os.replace(tmp_side, side)
-    return np.load(npy, mmap_mode="r"), npy
-
-
-def _decode_camera(root: Path, meta, key: str, out: np.ndarray) -> None:
-    """Decode every video file of camera ``key`` once, writing frame ``t`` of episode ``e`` to
-    ``out[dataset_from_index[e] + t]``, matched by presentation time as LeRobot does."""
-    import av
-
-    eps = meta.episodes
-    fps = meta.fps
-    by_file: dict[str, list[tuple[float, int, int]]] = {}
-    rows = zip(_video_files(meta, key), eps[f"videos/{key}/from_timestamp"], eps["dataset_from_index"],
-               eps["length"], strict=True)
-    for path, t0, first, length in rows:
-        by_file.setdefault(path, []).append((float(t0), int(first), int(length)))
-    filled = np.zeros(len(out), dtype=bool)
-    for path, episodes in by_file.items():
-        episodes.sort()
-        froms = np.array([e[0] for e in episodes])
-        with av.open(str(root / path)) as container:
-            stream = container.streams.video[0]
-            stream.thread_type = "AUTO"
-            for frame in container.decode(stream):
-                t = float(frame.time)
-                j = int(np.searchsorted(froms, t + 0.25 / fps, side="right")) - 1
-                if j < 0:
-                    continue
-                t0, first, length = episodes[j]
-                fi = int(round((t - t0) * fps))
-                if 0 <= fi < length and abs(t - t0 - fi / fps) < 0.25 / fps:
-                    img = frame.to_ndarray(format="rgb24")
-                    if img.shape != out.shape[1:]:
-                        raise ValueError(f"{path}: frame of shape {img.shape}, features say {out.shape[1:]}")
-                    out[first + fi] = img
-                    filled[first + fi] = True
-    if not filled.all():
-        missing = np.flatnonzero(~filled)
-        raise RuntimeError(
-            f"camera {key!r}: {len(missing)} of {len(out)} frames not found in its videos "
-            f"(first missing global index {missing[0]})"
-        )
