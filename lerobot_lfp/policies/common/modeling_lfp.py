@@ -241,11 +241,8 @@ class LfpPolicy(PreTrainedPolicy):
     def reset(self) -> None:
         self._hidden: Tensor | None = None
         self._context: Tensor | None = None
-        self._plan: Tensor | None = None
         self._steps = 0
         self._queue: list[Tensor] = []
-        # The latest re-plan ({"step", "z", "mean", "std"}), kept for the rerun recorder (`lerobot_lfp.viz`).
-        self.last_plan: dict[str, Tensor | int] | None = None
 
     def forward(self, batch: dict[str, Tensor], reduction: str = "mean") -> tuple[Tensor, dict]:
         state = batch[OBS_STATE]
@@ -396,11 +393,7 @@ class LfpPolicy(PreTrainedPolicy):
                                  "are missing; run the env with the same cameras")
             goal = self.net.encode(goal_state[:, None], {k: v[:, None] for k, v in goal_images.items()})[:, 0]
         if self.use_plan:
-            if self._plan is None or self._steps % self.config.replan_every == 0:
-                mu, log_std = self.net.propose(features[:, 0], goal)
-                self._plan = mu + log_std.exp() * torch.randn_like(mu)
-                self.last_plan = {"step": self._steps, "z": self._plan, "mean": mu, "std": log_std.exp()}
-            z = self._plan
+            z = self._run_time_plan(features[:, 0], goal)
         task = self._task_ids(batch, state.shape[0], state.device) if self.use_task else None
         difference = (goal_state - current)[:, None] if self.net.use_difference else None
         hidden = self._rnn_step(self.net.policy_step_inputs(features, goal, z, task, difference))
@@ -434,6 +427,10 @@ class LfpPolicy(PreTrainedPolicy):
         return ModelCard(f"---\n{data.to_yaml()}\n---\n\n{body}")
 
     # ----- helpers ---------------------------------------------------------------------------------
+    def _run_time_plan(self, current: Tensor, goal: Tensor) -> Tensor:
+        """The latent plan for this step (the types with a plan override this)."""
+        raise NotImplementedError(f"{self.name} has no latent plan")
+
     def kl_weight(self) -> float:
         return 0.0
 

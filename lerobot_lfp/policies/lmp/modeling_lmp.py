@@ -24,6 +24,20 @@ class LMPPolicy(LfpPolicy):
         super().__init__(config, **kwargs)
         self.register_buffer("optimizer_steps", torch.zeros((), dtype=torch.long))
 
+    def reset(self) -> None:
+        super().reset()
+        self._plan: torch.Tensor | None = None
+        # The latest re-plan ({"step", "z", "mean", "std"}), kept for the rerun recorder (`lerobot_lfp.viz`).
+        self.last_plan: dict[str, torch.Tensor | int] | None = None
+
+    def _run_time_plan(self, current: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
+        """z drawn from the proposal, re-drawn every `replan_every` steps."""
+        if self._plan is None or self._steps % self.config.replan_every == 0:
+            mu, log_std = self.net.propose(current, goal)
+            self._plan = mu + log_std.exp() * torch.randn_like(mu)
+            self.last_plan = {"step": self._steps, "z": self._plan, "mean": mu, "std": log_std.exp()}
+        return self._plan
+
     def update(self) -> None:
         """Called by lerobot-train after every optimizer step: the KL warm-up counts steps, not forward passes."""
         self.optimizer_steps += 1
