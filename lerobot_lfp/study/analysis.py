@@ -7,7 +7,7 @@ import json
 
 def _windows(study, kind: str, kappa_low: int = 16, kappa_high: int = 32):
     from lerobot_lfp.data.windows import InMemoryWindows
-    from lerobot_lfp.study.pipeline import REPO_IDS
+    from lerobot_lfp.study.presets import REPO_IDS
 
     return InMemoryWindows.from_lerobot(REPO_IDS[kind], study.data(kind), image_keys=[], kappa_low=kappa_low,
                                         kappa_high=kappa_high, seed=study.p.seed)

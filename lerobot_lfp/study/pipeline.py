@@ -17,11 +17,10 @@ from pathlib import Path
 
 from lerobot_lfp.envs.tasks import TASKS
 from lerobot_lfp.study.jobs import Job, run_jobs
-from lerobot_lfp.study.presets import PAPER_RECIPE, PAPER_RECIPE_LMP, Preset
+from lerobot_lfp.study.presets import PAPER_RECIPE, PAPER_RECIPE_LMP, REPO_IDS, Preset
 
 PY = sys.executable
 CLI = [PY, "-m", "lerobot_lfp.cli"]
-REPO_IDS = {"play": "local/lfp_play", "demos": "local/lfp_demos", "random": "local/lfp_random"}
 
 
 class Study:

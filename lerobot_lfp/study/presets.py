@@ -29,6 +29,9 @@ PAPER_RECIPE = ["--policy.action_space=absolute", "--policy.gripper_head=continu
 PAPER_RECIPE_LMP = ["--policy.beta=0.01", "--policy.recognition_stride=1"]  # lmp's own fields of the paper recipe
 
 
+# The study's three datasets (repo ids of the local LeRobotDatasets it collects).
+REPO_IDS = {"play": "local/lfp_play", "demos": "local/lfp_demos", "random": "local/lfp_random"}
+
 PIXEL_WINDOWS = ["--policy.window_sampling=uniform", "--policy.kappa_high=32", "--policy.loss_steps=0"]
 
 
