@@ -40,3 +40,17 @@ def dataset_to_policy_features(features: dict[str, dict]) -> dict:
     except ImportError:
         from lerobot.datasets.utils import dataset_to_policy_features as convert
     return convert(features)
+
+
+def add_env_task(env, observation: dict) -> dict:
+    """The vector env's task strings into `observation["task"]`, as lerobot-eval's rollout does: 0.4.4's
+    `lerobot.envs.utils.add_envs_task`; 0.6 inlined the same `env.call("task_description")` into its rollout."""
+    try:
+        from lerobot.envs.utils import add_envs_task
+    except ImportError:
+        try:
+            observation["task"] = list(env.call("task_description"))
+        except (AttributeError, NotImplementedError):
+            observation["task"] = [""] * env.num_envs
+        return observation
+    return add_envs_task(env, observation)

@@ -64,11 +64,12 @@ def record_rollout(policy_path: str, task: str, rec, seed: int = 0, perturbation
     """Run one episode of `task` from test case `seed` and log it into `rec`."""
     import gymnasium as gym
     import torch
-    from lerobot.envs.utils import add_envs_task, preprocess_observation
+    from lerobot.envs.utils import preprocess_observation
     from lerobot.utils.random_utils import set_seed
 
     from lerobot_lfp.envs.playground_env import PlaygroundEnv, check_env_task
     from lerobot_lfp.evaluation.runner import load_policy, policy_cameras
+    from lerobot_lfp.lerobot_compat import add_env_task
     from lerobot_lfp.viz.rollout_recorder import RolloutRecorder
 
     if check_env_task(task) == "play":
@@ -100,7 +101,7 @@ def record_rollout(policy_path: str, task: str, rec, seed: int = 0, perturbation
     success, steps, replans, last_plan = False, 0, 0, None
     while steps < max_steps:
         steps += 1
-        batch = add_envs_task(env, preprocess_observation(observation))
+        batch = add_env_task(env, preprocess_observation(observation))
         batch = pre(batch)
         with torch.inference_mode():
             action = post(policy.select_action(batch))
