@@ -65,6 +65,7 @@ NEW=(
   "gcbc-scene200-cw25-c8-s1|--policy gcbc $S3 continuous_loss_weight=25 --seed 1"
   "gcbc-scene200-cw25-lr1e-3-c8|--policy gcbc $S3 continuous_loss_weight=25 optimizer_lr=0.001"
   "lmp-scene200-cw25-stride4-c8|--policy lmp $S3 continuous_loss_weight=25 recognition_stride=4"
+  "gcbc-scene200-cw100-c8|--policy gcbc $S3 continuous_loss_weight=100"
 )
 # The plain-MLP references of the README (one line each, ~1 min): what 100 / 400 grasp_lift demos allow.
 MLP=(
