@@ -1,7 +1,8 @@
 """The seam between lerobot_lfp and the two LeRobots it runs on: 0.4.4 (Python 3.11) and 0.6.x (Python >= 3.12).
 
-Every name whose home differs between the two versions is looked up here, once, and the rest of the package
-imports it from this module. Imports stay lazy (inside functions) where LeRobot is heavy to import.
+A name whose home differs between the two versions is looked up here, once, and the rest of the package imports it
+from this module. The 0.6 port is not finished: what is here so far is what the package's own modules needed to
+import and run their first tests under 0.6.1. Imports stay lazy (inside functions): LeRobot is heavy to import.
 """
 
 from __future__ import annotations
