@@ -7,21 +7,7 @@ import and run their first tests under 0.6.1. Imports stay lazy (inside function
 
 from __future__ import annotations
 
-from functools import cache
 from typing import Any
-
-
-@cache
-def lerobot_version() -> tuple[int, int]:
-    """(major, minor) of the installed LeRobot."""
-    from importlib.metadata import version
-
-    major, minor = version("lerobot").split(".")[:2]
-    return int(major), int(minor)
-
-
-def is_lerobot_06() -> bool:
-    return lerobot_version() >= (0, 5)
 
 
 def default_features() -> dict[str, Any]:
