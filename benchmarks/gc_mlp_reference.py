@@ -107,11 +107,10 @@ def main() -> None:
     usable = np.flatnonzero(end_of - np.arange(len(s_all)) > a.goal_low)
     horizon = np.full(len(s_all), a.goal_high)  # the largest goal offset each frame may draw
     if a.until_event:
-        from lerobot_lfp.data.scene_changes import object_thresholds, scene_change_horizons
+        from lerobot_lfp.data.scene_changes import stream_horizons
         from lerobot_lfp.envs.scene import STATE_NAMES
 
-        horizon = scene_change_horizons(s_all, starts, starts + lengths, *object_thresholds(STATE_NAMES),
-                                        a.goal_low, a.until_event)
+        horizon = stream_horizons(s_all, starts, starts + lengths, STATE_NAMES, a.goal_low, a.until_event)
     probe_t = rng.choice(usable, 20000)
     probe_g = np.minimum(probe_t + rng.integers(a.goal_low, a.goal_high + 1, len(probe_t)), end_of[probe_t] - 1)
     x_probe = features(s_all[probe_t], s_all[probe_g])

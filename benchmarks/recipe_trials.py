@@ -66,7 +66,7 @@ def build(policy_type: str, overrides: dict, states: list[np.ndarray], actions: 
     from lerobot.configs.types import FeatureType, PolicyFeature
 
     import lerobot_lfp
-    from lerobot_lfp.data.scene_changes import object_thresholds, scene_change_horizons
+    from lerobot_lfp.data.scene_changes import stream_horizons
     from lerobot_lfp.data.windows import InMemoryWindows
     from lerobot_lfp.envs.scene import STATE_NAMES
     from lerobot_lfp.policies.common.processor_lfp import make_lfp_pre_post_processors
@@ -90,8 +90,7 @@ def build(policy_type: str, overrides: dict, states: list[np.ndarray], actions: 
     tasks = [task or "play"]
     max_kappa = None
     if cfg.window_sampling == "scene_change":
-        max_kappa = scene_change_horizons(s_all, ends - lengths, ends, *object_thresholds(STATE_NAMES),
-                                          cfg.kappa_low, cfg.kappa_high)
+        max_kappa = stream_horizons(s_all, ends - lengths, ends, STATE_NAMES, cfg.kappa_low, cfg.kappa_high)
     windows = InMemoryWindows(state=s_all, action=a_all, episode_from=ends - lengths, episode_to=ends,
                               tasks=tasks, kappa_low=cfg.kappa_low, kappa_high=cfg.kappa_high,
                               window_frames=cfg.window_frames, seed=0, max_kappa=max_kappa)

@@ -1,6 +1,8 @@
 """Shared test set-up: offline Hub, headless GL, the repo's own venv binaries."""
 
+import atexit
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -11,6 +13,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
 # Derived caches (decoded camera frames) go to a folder of this run, never to the user's cache home.
 os.environ["LEROBOT_LFP_CACHE"] = tempfile.mkdtemp(prefix="lerobot_lfp_cache_")
+atexit.register(shutil.rmtree, os.environ["LEROBOT_LFP_CACHE"], True)
 
 import pytest  # noqa: E402
 import torch  # noqa: E402

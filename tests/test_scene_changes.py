@@ -16,6 +16,7 @@ from lerobot_lfp.data.scene_changes import (
 from lerobot_lfp.data.windows import InMemoryWindows
 from lerobot_lfp.envs.scene import STATE_INDEX, STATE_NAMES
 
+STATE_KEY = "observation.state"
 COLUMNS, THRESHOLDS = object_thresholds(STATE_NAMES)
 
 
@@ -89,6 +90,3 @@ def test_sampler_bounds_every_window(play_root):
     uniform = InMemoryWindows.from_lerobot("test/play", play_root, kappa_low=17, kappa_high=200, seed=3)
     longer = uniform.sample_batch(4000, torch.Generator().manual_seed(0))["window_length"].float().mean()
     assert longer > ds.sample_batch(4000, torch.Generator().manual_seed(0))["window_length"].float().mean()
-
-
-STATE_KEY = "observation.state"

@@ -18,6 +18,12 @@ import numpy as np
 
 WINDOW_SAMPLINGS = ("uniform", "scene_change")  # how a hindsight window's kappa is drawn
 
+
+def check_window_sampling(window_sampling: str) -> str:
+    if window_sampling not in WINDOW_SAMPLINGS:
+        raise ValueError(f"window_sampling {window_sampling!r} is not one of {WINDOW_SAMPLINGS}")
+    return window_sampling
+
 # The playground's object coordinates in observation.state (`lerobot_lfp.envs.scene.STATE_NAMES`) and how far
 # each must move in one frame to count as moving.
 MOVE_THRESHOLDS = {
@@ -78,3 +84,9 @@ def scene_change_horizons(state: np.ndarray, episode_from: Sequence[int], episod
         has = k < len(ends)
         out[start:stop] = np.where(has, np.minimum(ends[np.minimum(k, len(ends) - 1)] - t, cap), cap)
     return out
+
+
+def stream_horizons(state: np.ndarray, episode_from: Sequence[int], episode_to: Sequence[int],
+                    state_names: Sequence[str], low: int, cap: int) -> np.ndarray:
+    """`scene_change_horizons` of raw (unnormalised) play whose state columns have these names."""
+    return scene_change_horizons(state, episode_from, episode_to, *object_thresholds(state_names), low, cap)

@@ -49,7 +49,7 @@ import torch
 from lerobot_lfp.data.cache_home import dataset_cache_dir
 from lerobot_lfp.data.camera_cache import load_or_build_image_cache, resolve_image_keys
 from lerobot_lfp.data.frames import ACTION_KEY, STATE_KEY, read_frames
-from lerobot_lfp.data.scene_changes import WINDOW_SAMPLINGS, object_thresholds, scene_change_horizons
+from lerobot_lfp.data.scene_changes import check_window_sampling, stream_horizons
 from lerobot_lfp.data.window_hash import MASK, splitmix64, splitmix64_int, uniform01
 
 logger = logging.getLogger(__name__)
@@ -254,8 +254,8 @@ class InMemoryWindows(torch.utils.data.Dataset):
             ep_ids, ep_from, ep_to = ep_ids[sel], ep_from[sel], ep_to[sel]
         max_kappa = None
         if window_sampling == "scene_change":
-            columns, thresholds = object_thresholds(features[STATE_KEY].get("names") or [])
-            max_kappa = scene_change_horizons(state, ep_from, ep_to, columns, thresholds, kappa_low, kappa_high)
+            names = features[STATE_KEY].get("names") or []
+            max_kappa = stream_horizons(state, ep_from, ep_to, names, kappa_low, kappa_high)
 
         images, paths = {}, {}
         t1 = time.perf_counter()
@@ -529,12 +529,6 @@ class InMemoryWindows(torch.utils.data.Dataset):
 # ----------------------------------------------------------------------------------------------------
 # Helpers
 # ----------------------------------------------------------------------------------------------------
-def check_window_sampling(window_sampling: str) -> str:
-    if window_sampling not in WINDOW_SAMPLINGS:
-        raise ValueError(f"window_sampling {window_sampling!r} is not one of {WINDOW_SAMPLINGS}")
-    return window_sampling
-
-
 def _check_kappas(kappa_low: int, kappa_high: int) -> tuple[int, int]:
     for name, v in (("kappa_low", kappa_low), ("kappa_high", kappa_high)):
         if isinstance(v, bool) or not isinstance(v, (int, np.integer)):

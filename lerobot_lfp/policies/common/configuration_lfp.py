@@ -14,7 +14,7 @@ from lerobot.configs.types import FeatureType, NormalizationMode
 from lerobot.optim.optimizers import AdamConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
-from lerobot_lfp.data.scene_changes import WINDOW_SAMPLINGS
+from lerobot_lfp.data.scene_changes import check_window_sampling
 
 ACTION_HEADS = ("logistic_mixture", "mse")
 ACTION_SAMPLING = ("sample", "mode")
@@ -110,8 +110,7 @@ class LfpConfig(PreTrainedConfig):
         if not 0 <= self.min_goal_offset < self.kappa_low:
             raise ValueError(f"need 0 <= min_goal_offset < kappa_low, got min_goal_offset={self.min_goal_offset}, "
                              f"kappa_low={self.kappa_low}")
-        if self.window_sampling not in WINDOW_SAMPLINGS:
-            raise ValueError(f"window_sampling {self.window_sampling!r} is not one of {WINDOW_SAMPLINGS}")
+        check_window_sampling(self.window_sampling)
         if self.action_head not in ACTION_HEADS:
             raise ValueError(f"action_head {self.action_head!r} is not one of {ACTION_HEADS}")
         if self.action_sampling not in ACTION_SAMPLING:

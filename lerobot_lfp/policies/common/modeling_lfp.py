@@ -60,8 +60,7 @@ def step_mask(kappa: Tensor, length: int) -> Tensor:
 
 def gather_frame(x: Tensor, index: Tensor) -> Tensor:
     """x (B, K, ...) -> (B, ...) at per-row time `index` (B,)."""
-    idx = index.view(-1, *([1] * (x.dim() - 1))).expand(-1, 1, *x.shape[2:])
-    return x.gather(1, idx).squeeze(1)
+    return gather_steps(x, index[:, None]).squeeze(1)
 
 
 def gather_steps(x: Tensor, steps: Tensor) -> Tensor:
