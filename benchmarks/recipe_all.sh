@@ -58,7 +58,11 @@ OLD="policy_network=rnn chunk_size=1 n_action_steps=1 kappa_low=16 min_goal_offs
 kappa_high=32 window_sampling=uniform loss_steps=0 continuous_loss_weight=1"
 # lmp's own field of those days (the paper's: recognition over every frame).
 OLD_LMP="recognition_stride=1"
+# bc's and mtbc's defaults before session 4: the same GRU with one action a step.
+OLD_DEMO="policy_network=rnn chunk_size=1 n_action_steps=1 loss_steps=0 continuous_loss_weight=1"
 # Session 3's trials ran against today's defaults (the play recipe below is what they made it): no pins.
+B="--steps 2000 --cases 20"  # bc: 100 demos of one task, 20 validation cases
+M="--steps 3000 --tasks all --cases 4"  # mtbc: 100 demos of each task
 S3="--steps 3000 --tasks all --cases 8 --set window_sampling=scene_change kappa_high=200 loss_steps=16"
 NEW=(
   "gcbc-scene200-cw25-c8|--policy gcbc $S3 continuous_loss_weight=25"
@@ -66,6 +70,17 @@ NEW=(
   "gcbc-scene200-cw25-lr1e-3-c8|--policy gcbc $S3 continuous_loss_weight=25 optimizer_lr=0.001"
   "lmp-scene200-cw25-stride4-c8|--policy lmp $S3 continuous_loss_weight=25 recognition_stride=4"
   "gcbc-scene200-cw100-c8|--policy gcbc $S3 continuous_loss_weight=100"
+  # session 4: the shared recipe (MLP, chunks of 16, 16 loss steps, weight 25) on demos, against the GRU
+  "bc-mlp-chunk16-cw25|--policy bc $B"
+  "bc-mlp-chunk16-cw25-s1|--policy bc $B --seed 1"
+  "bc-mlp-chunk16-cw25-rel|--policy bc $B --set action_space=relative"
+  "bc-mlp-chunk16-cw25-shelf|--policy bc $B --task put_in_shelf"
+  "bc-gru-shelf|--policy bc $B --task put_in_shelf --set $OLD_DEMO"
+  "bc-mlp-chunk16-cw25-rotl|--policy bc $B --task rotate_left"
+  "bc-gru-rotl|--policy bc $B --task rotate_left --set $OLD_DEMO"
+  "mtbc-mlp-chunk16-cw25|--policy mtbc $M"
+  "mtbc-gru|--policy mtbc $M --set $OLD_DEMO"
+  "gcbc-recipe-absolute-c8|--policy gcbc --steps 3000 --tasks all --cases 8 --set action_space=absolute"
 )
 # The plain-MLP references of the README (one line each, ~1 min): what 100 / 400 grasp_lift demos allow.
 MLP=(
@@ -105,9 +120,10 @@ if [[ -z "${1:-}" || "${1:-}" == gcmlp* ]]; then
 fi
 run() {
   local name=${1%%|*} args=${1#*|}
-  if [[ ${2:-} != new && ( $args == *"--policy gcbc"* || $args == *"--policy lmp"* ) ]]; then
+  if [[ ${2:-} != new ]]; then
     local pins=$OLD
     [[ $args == *"--policy lmp"* ]] && pins="$OLD $OLD_LMP"
+    [[ $args == *"--policy bc"* || $args == *"--policy mtbc"* ]] && pins=$OLD_DEMO
     if [[ $args == *"--set "* ]]; then args=${args/--set /--set $pins }; else args="$args --set $pins"; fi
   fi
   echo "== $name"; $T $args --name "$name" 2>/dev/null

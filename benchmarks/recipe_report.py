@@ -1,5 +1,6 @@
 """Render the recipe trials (`outputs/recipe/trials.jsonl`, written by `recipe_trials.py`) into
-`results/recipe/README.md`'s `trials` table, and keep a copy of the raw rows as `results/recipe/trials.jsonl`.
+`results/recipe/README.md`'s `trials` table, and add its raw rows to `results/recipe/trials.jsonl` (the committed
+rows are kept).
 The plain goal-conditioned MLP's rows (`outputs/recipe/gc_mlp.jsonl`, `gc_mlp_reference.py`) go to the
 `gc_mlp` table and `results/recipe/gc_mlp.jsonl` the same way.
 
@@ -10,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 import sys
 from pathlib import Path
 
@@ -21,8 +21,20 @@ from readme_tables import update_block  # noqa: E402
 GRASPS = ("grasp_lift", "grasp_upright", "grasp_flat")
 
 
+def lines_of(path: Path) -> list[str]:
+    return [line for line in path.read_text().splitlines() if line.strip()] if path.exists() else []
+
+
+def merge_into(kept: Path, new: Path) -> None:
+    """Append `new`'s rows that `kept` lacks: a fresh checkout's outputs/ holds only this session's trials, and
+    the committed rows must not be lost."""
+    old = lines_of(kept)
+    seen = set(old)
+    kept.write_text("".join(f"{line}\n" for line in old + [x for x in lines_of(new) if x not in seen]))
+
+
 def rows_of(path: Path) -> list[dict]:
-    rows = [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    rows = [json.loads(line) for line in lines_of(path)]
     latest = {}
     for r in rows:  # a rerun of a trial replaces its earlier row
         if r.get("name") and r["steps"] >= 100:
@@ -79,15 +91,15 @@ def main() -> None:
     p.add_argument("--trials", type=Path, default=Path("outputs/recipe/trials.jsonl"))
     p.add_argument("--out", type=Path, default=Path("results/recipe"))
     a = p.parse_args()
-    rows = rows_of(a.trials)
-    shutil.copyfile(a.trials, a.out / "trials.jsonl")
+    merge_into(a.out / "trials.jsonl", a.trials)
+    rows = rows_of(a.out / "trials.jsonl")
     update_block(a.out / "README.md", "trials", table(rows))
     print(table(rows))
     gc_mlp = a.trials.parent / "gc_mlp.jsonl"
-    if gc_mlp.exists():
-        shutil.copyfile(gc_mlp, a.out / "gc_mlp.jsonl")
-        update_block(a.out / "README.md", "gc_mlp", gc_mlp_table(rows_of(gc_mlp)))
-        print(gc_mlp_table(rows_of(gc_mlp)))
+    merge_into(a.out / "gc_mlp.jsonl", gc_mlp)
+    gc_rows = rows_of(a.out / "gc_mlp.jsonl")
+    update_block(a.out / "README.md", "gc_mlp", gc_mlp_table(gc_rows))
+    print(gc_mlp_table(gc_rows))
 
 
 if __name__ == "__main__":

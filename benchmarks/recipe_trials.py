@@ -60,8 +60,12 @@ def stats_of(x: np.ndarray) -> dict:
     return {"mean": x.mean(0), "std": x.std(0), "min": x.min(0), "max": x.max(0), "count": np.array([len(x)])}
 
 
-def build(policy_type: str, overrides: dict, states: list[np.ndarray], actions: list[np.ndarray], task: str | None):
-    """Policy, processors and windows, as lerobot-train would build them for this data."""
+def build(policy_type: str, overrides: dict, states: list[np.ndarray], actions: list[np.ndarray], task: str | None,
+          episode_tasks: list[str] | None = None):
+    """Policy, processors and windows, as lerobot-train would build them for this data.
+
+    `episode_tasks`: each episode's task (mtbc's demos of every task); otherwise one task for all.
+    """
     from lerobot.configs.policies import PreTrainedConfig
     from lerobot.configs.types import FeatureType, PolicyFeature
 
@@ -88,11 +92,16 @@ def build(policy_type: str, overrides: dict, states: list[np.ndarray], actions: 
     lengths = np.array([len(s) for s in states])
     ends = np.cumsum(lengths)
     tasks = [task or "play"]
+    frame_task_index = None
+    if episode_tasks is not None:
+        tasks = sorted(set(episode_tasks))
+        frame_task_index = np.repeat([tasks.index(t) for t in episode_tasks], lengths)
     max_kappa = None
     if cfg.window_sampling == "scene_change":
         max_kappa = stream_horizons(s_all, ends - lengths, ends, STATE_NAMES, cfg.kappa_low, cfg.kappa_high)
     windows = InMemoryWindows(state=s_all, action=a_all, episode_from=ends - lengths, episode_to=ends,
-                              tasks=tasks, kappa_low=cfg.kappa_low, kappa_high=cfg.kappa_high,
+                              tasks=tasks, frame_task_index=frame_task_index, kappa_low=cfg.kappa_low,
+                              kappa_high=cfg.kappa_high,
                               window_frames=cfg.window_frames, seed=0, max_kappa=max_kappa)
     return cfg, policy, pre, post, windows
 
@@ -182,12 +191,19 @@ def main() -> None:
     overrides = {k: parse_value(v) for k, v in (s.split("=", 1) for s in a.set)}
     on_play = a.policy in ("gcbc", "lmp")
     t0 = time.time()
+    episode_tasks = None
     if on_play:
         states, actions = simulate("play", a.play_minutes, a.seed)
+    elif a.policy == "mtbc":  # the demos of every task, each episode labelled with its task
+        states, actions, episode_tasks = [], [], []
+        for task in TASKS:
+            s_t, a_t = simulate("demo", a.demos, a.seed, task)
+            states, actions, episode_tasks = states + s_t, actions + a_t, episode_tasks + [task] * len(s_t)
     else:
         states, actions = simulate("demo", a.demos, a.seed, a.task)
     data_s = time.time() - t0
-    cfg, policy, pre, post, windows = build(a.policy, overrides, states, actions, None if on_play else a.task)
+    cfg, policy, pre, post, windows = build(a.policy, overrides, states, actions,
+                                            None if on_play or episode_tasks else a.task, episode_tasks)
     tasks = list(TASKS) if a.tasks == "all" else (a.tasks.split(",") if a.tasks else [a.task])
     curve = {}
 
@@ -215,7 +231,8 @@ def main() -> None:
         print(f"  variant {v}: average {100 * variants[v]['average']:.1f}%", flush=True)
     curve[a.steps] = success["average"]
     row = {"name": a.name, "policy": a.policy, "set": overrides, "steps": a.steps, "batch_size": a.batch_size,
-           "data": f"play {a.play_minutes} min" if on_play else f"{a.demos} demos of {a.task}", "seed": a.seed,
+           "data": (f"play {a.play_minutes} min" if on_play else f"{a.demos} demos of "
+                    + ("each task" if episode_tasks else a.task)), "seed": a.seed,
            "cases": a.cases, "val_success": success, "variants": variants, "curve": curve,
            "last": history[-1],
            "train_s": round(train_s, 1),

@@ -1,8 +1,8 @@
 """The seam between lerobot_lfp and the two LeRobots it runs on: 0.4.4 (Python 3.11) and 0.6.x (Python >= 3.12).
 
 A name whose home differs between the two versions is looked up here, once, and the rest of the package imports it
-from this module. The 0.6 port is not finished: what is here so far is what the package's own modules needed to
-import and run their first tests under 0.6.1. Imports stay lazy (inside functions): LeRobot is heavy to import.
+from this module; so does every reach into a LeRobot object's internals (the episode writer's staging). Imports stay
+lazy (inside functions): LeRobot is heavy to import.
 """
 
 from __future__ import annotations
@@ -41,3 +41,100 @@ def add_env_task(env, observation: dict) -> dict:
             observation["task"] = [""] * env.num_envs
         return observation
     return add_envs_task(env, observation)
+
+
+# ----- the episode writer's hold on a LeRobotDataset (data/episode_writer.py) ---------------------------------------
+# 0.4.4 keeps the write state on the dataset and its metadata (`root`, `latest_episode`, `metadata_buffer`); 0.6 moved
+# it into a `DatasetWriter` (`dataset.writer`) that finalizes once. Both write a resumed episode into new files when
+# their "latest episode" is None and `meta.episodes` lists the committed rows: that is the path the writer takes.
+
+
+def open_dataset_for_append(repo_id: str, root, video_backend: str):
+    """An existing dataset, ready for add_frame / save_episode: 0.4.4's plain constructor, 0.6's `resume`."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    if hasattr(LeRobotDataset, "resume"):
+        return LeRobotDataset.resume(repo_id, root=root, video_backend=video_backend)
+    return LeRobotDataset(repo_id, root=root, video_backend=video_backend)
+
+
+def committed_episode_rows(dataset) -> list[dict]:
+    """The dataset's `meta/episodes` rows without their stats columns."""
+    episodes = dataset.meta.episodes
+    rows = episodes.to_list() if hasattr(episodes, "to_list") else list(episodes or [])
+    return [{k: v for k, v in row.items() if not k.startswith("stats/")} for row in rows]
+
+
+def write_next_episode_to(dataset, root, rows: list[dict]) -> None:
+    """Point the dataset's writes at `root` (the writer's staging folder) and make its next `save_episode` start
+    new data, video and episodes-metadata files after `rows` (the committed episodes), as a resumed recording does."""
+    from pathlib import Path
+
+    root = Path(root)
+    dataset.root = root
+    dataset.meta.root = root
+    dataset.meta.episodes = rows
+    dataset.meta.latest_episode = None
+    try:
+        from lerobot.datasets.dataset_writer import DatasetWriter
+    except ImportError:  # 0.4.4: the write state lives on the dataset itself
+        dataset.latest_episode = None
+        return
+
+    old = dataset.writer
+    if old is not None:
+        old.finalize()
+    dataset.meta._finalized = False  # noqa: SLF001 -- 0.6's metadata finalizes once; each episode finalizes it
+    dataset.writer = DatasetWriter(meta=dataset.meta, root=root, rgb_encoder=None, depth_encoder=None,
+                                   encoder_threads=None, batch_encoding_size=1,
+                                   initial_frames=dataset.meta.total_frames)
+    dataset._is_finalized = False  # noqa: SLF001
+
+
+def latest_saved_episode(dataset) -> dict:
+    """The row `save_episode` + `finalize` just wrote (0.4.4 keeps each value in a one-element list)."""
+    row = dict(dataset.meta.latest_episode)
+    if isinstance(row["episode_index"], list):
+        row = {k: v[0] for k, v in row.items()}
+    return row
+
+
+def drop_unsaved_episode_metadata(dataset) -> None:
+    """Forget episode rows not yet flushed, so a discarded episode's row is not written by a later finalize."""
+    buffer = getattr(dataset.meta, "metadata_buffer", None)  # 0.4.4
+    if buffer is None:
+        buffer = getattr(dataset.meta, "_metadata_buffer", [])  # 0.6
+    buffer.clear()
+
+
+def stop_image_writer(dataset) -> None:
+    """0.4.4's `dataset.stop_image_writer()`; 0.6's `dataset.writer.stop_image_writer()`."""
+    if hasattr(dataset, "stop_image_writer"):
+        dataset.stop_image_writer()
+    elif getattr(dataset, "writer", None) is not None:
+        dataset.writer.stop_image_writer()
+
+
+# ----- lerobot-train's dataset (train.py) ---------------------------------------------------------------------------
+
+
+def patch_train_dataset(lerobot_train, make_dataset):
+    """A context manager under which lerobot-train builds its training dataset with `make_dataset(cfg)`.
+
+    0.4.4's lerobot-train calls `make_dataset(cfg)`; 0.6's calls `make_train_eval_datasets(cfg)`, which returns
+    (train, eval or None). Our windows keep their own held-out episodes (`--lfp.holdout`), so 0.6's split by
+    `--dataset.eval_split` is refused rather than ignored.
+    """
+    from unittest import mock
+
+    if not hasattr(lerobot_train, "make_train_eval_datasets"):
+        return mock.patch.object(lerobot_train, "make_dataset", make_dataset)
+
+    def make_train_eval_datasets(cfg):
+        split = getattr(cfg.dataset, "eval_split", 0.0)
+        if split:
+            raise ValueError(f"--dataset.eval_split={split}: lerobot-lfp train holds episodes out itself; use "
+                             "--lfp.holdout=F instead (default 0.05)")
+        return make_dataset(cfg), None
+
+    return mock.patch.object(lerobot_train, "make_train_eval_datasets", make_train_eval_datasets)

@@ -5,7 +5,8 @@ Stock lerobot-train has no hook for a dataset or sampler: it loads every window 
 entry point runs LeRobot's own `lerobot_train.main` (logging, checkpoints, `--resume`, in-training eval,
 accelerate) and only swaps the dataset it builds for `InMemoryWindows`: the play streams held in contiguous
 tensors, cameras decoded once into a uint8 memory map, and kappa and the window start drawn uniformly per item.
-The swap is a patch of `lerobot.scripts.lerobot_train.make_dataset` scoped to this call.
+The swap is a patch of lerobot-train's dataset factory scoped to this call (`lerobot_compat.patch_train_dataset`:
+`make_dataset` in 0.4.4, `make_train_eval_datasets` in 0.6).
 
 Validation while training, as calvin_agent reports it: `--lfp.holdout=F` (default 0.05) of the episodes
 (every round(1/F)-th, none when fewer than 1/F episodes) are kept out of training, and every `--lfp.val_freq`
@@ -82,6 +83,10 @@ class FreshWindows(torch.utils.data.Dataset):
         # these episodes, which only seed a draw here (taken modulo the number of windows).
         self.episodes = episodes
         self._calls = 0
+
+    # 0.6's EpisodeAwareSampler maps global frame indices through this when a dataset holds a subset of episodes;
+    # here any index only seeds a draw, so none is needed.
+    absolute_to_relative_idx = None
 
     @property
     def num_frames(self) -> int:
@@ -190,6 +195,8 @@ def main(argv: list[str] | None = None) -> None:
     """Run lerobot-train's main with `argv` (default: this process's arguments after `train`)."""
     from lerobot.scripts import lerobot_train
 
+    from lerobot_lfp.lerobot_compat import patch_train_dataset
+
     opts, args = split_lfp_args(sys.argv[1:] if argv is None else argv)
     held_out: dict = {}
     state: dict = {}
@@ -211,7 +218,7 @@ def main(argv: list[str] | None = None) -> None:
     try:
         # lerobot-train hides its progress bar only under slurm; a log file (no terminal) gets no bar either,
         # else every redraw lands in it (about 10 MB for one of the study's runs).
-        with (mock.patch.object(lerobot_train, "make_dataset", make_dataset),
+        with (patch_train_dataset(lerobot_train, make_dataset),
               mock.patch.object(lerobot_train, "update_policy", update_policy),
               mock.patch.object(lerobot_train, "inside_slurm", lambda: not sys.stderr.isatty())):
             lerobot_train.main()

@@ -26,3 +26,14 @@ def test_config_parses(path):
     assert cfg.env.type == "playground"
     assert cfg.dataset.video_backend == "pyav"
     assert ("pixels" in path.stem) == bool(cfg.env.cameras)
+
+
+@pytest.mark.parametrize("path", [p for p in CONFIGS if p.stem.endswith(("_paper", "_pixels"))], ids=lambda p: p.stem)
+def test_paper_and_pixel_configs_pin_the_paper_policy_network(path):
+    """The defaults move with each session's trials; these configs must keep meaning the paper's GRU recipe."""
+    import json
+
+    from lerobot_lfp.study.presets import PAPER_POLICY_NETWORK
+
+    policy = json.loads(path.read_text())["policy"]
+    assert {k: policy.get(k) for k in PAPER_POLICY_NETWORK} == PAPER_POLICY_NETWORK

@@ -22,18 +22,17 @@ a transaction:
    At every instant ``<root>`` is a dataset that ``LeRobotDataset(repo_id, root=root)`` loads with every
    committed episode; during the few renames of a publish, files of the not-yet-committed episode can be
    present but are invisible (info.json does not count them).
-4. **Repair on resume.**  ``EpisodeWriter(..., resume=True)`` first deletes staging leftovers, LeRobot
-   temp dirs (``images/``, ``tmpXXXXXXXX/``) and every data / video / episodes-metadata file or row that
-   belongs to no committed episode; if it had to discard such files it also recomputes ``stats.json``
+4. **Repair on resume** (``dataset_repair``).  ``EpisodeWriter(..., resume=True)`` first deletes staging
+   leftovers, LeRobot temp dirs (``images/``, ``tmpXXXXXXXX/``) and every data / video / episodes-metadata
+   file or row that belongs to no committed episode; if it had to discard such files it also recomputes ``stats.json``
    from the per-episode stats and drops tasks added by the discarded episode.  Then it reopens the
-   dataset with ``LeRobotDataset(repo_id, root=root)`` and appends.
+   dataset for appending (``LeRobotDataset(repo_id, root=root)`` in 0.4.4, ``LeRobotDataset.resume`` in 0.6).
 
-LeRobot internals used (0.4.4; all attributes LeRobot itself sets in ``create`` / ``__init__``):
-``LeRobotDataset.root`` and ``LeRobotDatasetMetadata.root`` (redirected to the staging dir),
-``LeRobotDataset.latest_episode`` / ``LeRobotDatasetMetadata.latest_episode`` (reset to ``None`` after
-each episode), ``LeRobotDatasetMetadata.episodes`` (set to a list of committed episode rows, which is
-what LeRobot reads in its resume branch), ``LeRobotDatasetMetadata.metadata_buffer`` (cleared when an
-episode is discarded) and the ``meta/episodes`` row layout.  Nothing in LeRobot is patched.
+LeRobot internals used: the dataset's and its metadata's ``root`` (redirected to the staging dir), their "latest
+episode" (reset after each episode), ``meta.episodes`` (the committed rows, which LeRobot reads to pick the next
+file indices), the unflushed metadata buffer (cleared when an episode is discarded) and the ``meta/episodes`` row
+layout. Each reach goes through ``lerobot_compat``, which knows where 0.4.4 and 0.6 keep them (0.6 moved the write
+state into a ``DatasetWriter`` that finalizes once: a fresh one is made per episode).  Nothing in LeRobot is patched.
 
 A 0-episode dataset created by this writer is removed again by ``close()``.
 """
@@ -45,7 +44,6 @@ import copy
 import json
 import logging
 import os
-import re
 import shutil
 from collections.abc import Iterator, Mapping
 from pathlib import Path
@@ -55,8 +53,26 @@ if TYPE_CHECKING:
     from types import TracebackType
 
     import numpy as np
-    import pyarrow as pa
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+from lerobot_lfp.data.dataset_files import (
+    EPISODES_DIR,
+    INFO_PATH,
+    STATS_PATH,
+    TASKS_PATH,
+    durable_replace,
+    fsync_dir,
+    read_info,
+)
+from lerobot_lfp.data.dataset_repair import repair_dataset
+from lerobot_lfp.lerobot_compat import (
+    committed_episode_rows,
+    drop_unsaved_episode_metadata,
+    latest_saved_episode,
+    open_dataset_for_append,
+    stop_image_writer,
+    write_next_episode_to,
+)
 
 logger = logging.getLogger(__name__)
 
@@ -65,12 +81,6 @@ STAGING_DIRNAME = ".lfp_staging"
 
 _LOCK_NAME = ".writer.lock"
 _INIT_DIRNAME = "init"
-_INFO = "meta/info.json"
-_STATS = "meta/stats.json"
-_TASKS = "meta/tasks.parquet"
-_EPISODES_DIR = "meta/episodes"
-# Directory names LeRobot's tempfile.mkdtemp(dir=root) produces while encoding videos.
-_TMPDIR_RE = re.compile(r"tmp[A-Za-z0-9_]{8}")
 _VISUAL = ("image", "video")
 
 
@@ -171,9 +181,7 @@ class EpisodeWriter:
             self._publish()
             # Same state as a freshly resumed LeRobotDataset: the next episode goes into new files.
             self._rows.append({k: v for k, v in row.items() if not k.startswith("stats/")})
-            ds.meta.episodes = self._rows  # 0.4.4 reads meta.episodes[-1] for the next file indices
-            ds.latest_episode = None
-            ds.meta.latest_episode = None
+            write_next_episode_to(ds, self._staging, self._rows)
             self._num_episodes += 1
             self._num_frames += length
         except BaseException:
@@ -190,12 +198,12 @@ class EpisodeWriter:
             ds, self._ds = self._ds, None
             if ds is not None:
                 ds.finalize()
-                ds.stop_image_writer()
+                stop_image_writer(ds)
             if self._dirty:
                 try:
-                    info = _read_info(self.root)
+                    info = read_info(self.root)
                     if info is not None:
-                        self._repair(info)
+                        repair_dataset(self.root, info)
                 except Exception:  # the next resume repairs again; do not mask the original error
                     logger.exception("Could not repair %s on close; resume will retry.", self.root)
             if self._created:
@@ -255,14 +263,14 @@ class EpisodeWriter:
             video_backend=self.video_backend,
         )
         (self.root / "meta").mkdir(parents=True, exist_ok=True)
-        _replace(init_root / _INFO, self.root / _INFO)
+        durable_replace(init_root / INFO_PATH, self.root / INFO_PATH)
         shutil.rmtree(init_root, ignore_errors=True)
         self._created = True
         self._attach(ds, [])
 
     def _open_existing(self) -> None:
         """Check compatibility, repair leftovers of an interrupted run, reopen with LeRobot's loader."""
-        info = _read_info(self.root)
+        info = read_info(self.root)
         if info is None:
             if _has_payload(self.root):
                 raise RuntimeError(
@@ -281,7 +289,7 @@ class EpisodeWriter:
         self._check_compatible(info)
         self._acquire_lock()
         self._clean_staging()
-        self._repair(info)
+        repair_dataset(self.root, info)
         self._dirty = False
         if int(info["total_episodes"]) == 0:  # nothing committed yet: start the dataset afresh
             self._repair_empty()
@@ -290,28 +298,22 @@ class EpisodeWriter:
         self._reopen()
 
     def _reopen(self) -> None:
-        from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
         try:
-            ds = LeRobotDataset(self.repo_id, root=self.root, video_backend=self.video_backend)
+            ds = open_dataset_for_append(self.repo_id, self.root, self.video_backend)
         except Exception as err:
             raise RuntimeError(
                 f"Could not load the dataset at {self.root} after repair ({type(err).__name__}: {err}). "
                 "Set HF_HUB_OFFLINE=1 to avoid Hub look-ups for local datasets."
             ) from err
-        rows = [{k: v for k, v in row.items() if not k.startswith("stats/")} for row in ds.meta.episodes.to_list()]
+        rows = committed_episode_rows(ds)
         self._num_episodes = ds.meta.total_episodes
         self._num_frames = ds.meta.total_frames
         self._attach(ds, rows)
 
     def _attach(self, ds: LeRobotDataset, rows: list[dict[str, Any]]) -> None:
-        """Redirect all of LeRobot's writes into the staging dir (0.4.4: .root and .meta.root)."""
+        """Redirect all of LeRobot's writes into the staging dir."""
         self._staging.mkdir(parents=True, exist_ok=True)
-        ds.root = self._staging
-        ds.meta.root = self._staging
-        ds.meta.episodes = rows
-        ds.latest_episode = None
-        ds.meta.latest_episode = None
+        write_next_episode_to(ds, self._staging, rows)
         self._rows = rows
         self._ds = ds
 
@@ -379,7 +381,7 @@ class EpisodeWriter:
         """Check the staged files before they become visible (LeRobot only logs some failures)."""
         import pyarrow.parquet as pq
 
-        ep = {k: v[0] for k, v in ds.meta.latest_episode.items()}  # 0.4.4 stores one-element lists
+        ep = latest_saved_episode(ds)
         if int(ep["episode_index"]) != self._num_episodes or int(ep["length"]) != length:
             raise RuntimeError(f"LeRobot saved episode {ep['episode_index']} with {ep['length']} frames")
         data = self._staging / ds.meta.data_path.format(
@@ -397,18 +399,18 @@ class EpisodeWriter:
         """Move the staged episode into root; info.json last (commit point)."""
         self._dirty = True
         staged = self._staging
-        if (staged / _TASKS).exists():  # only rewritten when the episode brought a new task
-            _replace(staged / _TASKS, self.root / _TASKS)
-        for sub in ("videos", "data", _EPISODES_DIR):
+        if (staged / TASKS_PATH).exists():  # only rewritten when the episode brought a new task
+            durable_replace(staged / TASKS_PATH, self.root / TASKS_PATH)
+        for sub in ("videos", "data", EPISODES_DIR):
             for src in sorted(p for p in (staged / sub).rglob("*") if p.is_file()):
                 dst = self.root / src.relative_to(staged)
                 if dst.exists():
                     raise RuntimeError(f"Refusing to overwrite committed file {dst}")
                 dst.parent.mkdir(parents=True, exist_ok=True)
-                _replace(src, dst)
-        _replace(staged / _STATS, self.root / _STATS)
-        _replace(staged / _INFO, self.root / _INFO)
-        _fsync_dir(self.root / "meta")
+                durable_replace(src, dst)
+        durable_replace(staged / STATS_PATH, self.root / STATS_PATH)
+        durable_replace(staged / INFO_PATH, self.root / INFO_PATH)
+        fsync_dir(self.root / "meta")
         self._dirty = False
 
     def _discard_partial(self) -> None:
@@ -416,144 +418,38 @@ class EpisodeWriter:
         ds, self._ds = self._ds, None
         if ds is not None:
             with contextlib.suppress(Exception):
-                ds.meta.metadata_buffer.clear()  # else __del__ would flush it into staging again
+                drop_unsaved_episode_metadata(ds)  # else __del__ would flush it into staging again
             with contextlib.suppress(Exception):
                 ds.finalize()
             with contextlib.suppress(Exception):
-                ds.stop_image_writer()
+                stop_image_writer(ds)
         self._clean_staging()
         if self._dirty:  # interrupted mid-publish: remove the stray files now if we can
             with contextlib.suppress(Exception):
-                info = _read_info(self.root)
+                info = read_info(self.root)
                 if info is not None:
-                    self._repair(info)
+                    repair_dataset(self.root, info)
                     self._dirty = False
 
     # ------------------------------------------------------------------ repair
-
-    def _repair(self, info: dict) -> None:
-        """Delete everything in root that belongs to no committed episode; keep metadata consistent."""
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-
-        root = self.root
-        removed: list[str] = []
-        for scratch in [root / "images", *(p for p in root.iterdir() if _TMPDIR_RE.fullmatch(p.name))]:
-            if scratch.is_dir():
-                shutil.rmtree(scratch, ignore_errors=True)
-                removed.append(scratch.name + "/")
-        n = int(info["total_episodes"])
-
-        rows: list[dict[str, Any]] = []
-        for path in sorted((root / _EPISODES_DIR).glob("*/*.parquet")):
-            try:
-                table = pq.read_table(path)
-            except (OSError, pa.ArrowException):  # footer-less leftover of a killed write
-                table = None
-            keep = None if table is None else [int(i) < n for i in table.column("episode_index").to_pylist()]
-            if table is None or not any(keep):
-                path.unlink()
-                removed.append(str(path.relative_to(root)))
-                continue
-            if not all(keep):
-                table = table.filter(pa.array(keep))
-                _atomic_write_parquet(table, path)
-                removed.append(f"rows of {path.relative_to(root)}")
-            rows.extend(table.drop_columns([c for c in table.column_names if c.startswith("stats/")]).to_pylist())
-        rows.sort(key=lambda r: r["episode_index"])
-        if [r["episode_index"] for r in rows] != list(range(n)):
-            raise RuntimeError(
-                f"{root}: info.json lists {n} episodes but meta/episodes holds "
-                f"{len(rows)} of them; the dataset is damaged and cannot be resumed automatically."
-            )
-
-        data_rows: dict[Path, int] = {}
-        for r in rows:
-            rel = info["data_path"].format(chunk_index=r["data/chunk_index"], file_index=r["data/file_index"])
-            data_rows[root / rel] = data_rows.get(root / rel, 0) + int(r["length"])
-        for path in sorted((root / "data").glob("*/*.parquet")):
-            if path not in data_rows:
-                path.unlink()
-                removed.append(str(path.relative_to(root)))
-        for path, expected in data_rows.items():
-            try:
-                num_rows = pq.read_metadata(path).num_rows
-            except Exception as err:
-                raise RuntimeError(f"{root}: committed data file {path} is missing or damaged: {err}") from err
-            if num_rows > expected:  # a LeRobot-shared file with rows of an uncommitted episode
-                table = pq.read_table(path)
-                mask = [int(i) < n for i in table.column("episode_index").to_pylist()]
-                _atomic_write_parquet(table.filter(pa.array(mask)), path)
-                removed.append(f"rows of {path.relative_to(root)}")
-            elif num_rows < expected:
-                raise RuntimeError(f"{root}: committed data file {path} holds {num_rows} < {expected} rows")
-
-        video_keys = [k for k, ft in info["features"].items() if ft["dtype"] == "video"]
-        if info.get("video_path"):
-            for key in video_keys:
-                wanted = {
-                    root
-                    / info["video_path"].format(
-                        video_key=key,
-                        chunk_index=r[f"videos/{key}/chunk_index"],
-                        file_index=r[f"videos/{key}/file_index"],
-                    )
-                    for r in rows
-                }
-                for path in sorted((root / "videos" / key).glob("*/*.mp4")):
-                    if path not in wanted:
-                        path.unlink()
-                        removed.append(str(path.relative_to(root)))
-                lost = sorted(str(p) for p in wanted if not p.is_file())
-                if lost:
-                    raise RuntimeError(f"{root}: committed video files are missing: {lost}")
-
-        if self._prune_tasks(info):  # tasks.parquet is published first: it may hold a discarded task
-            removed.append("tasks of uncommitted episodes")
-        if removed:
-            logger.warning("Repaired %s: discarded leftovers of an interrupted write: %s", root, removed)
-        if any(not r.endswith("/") for r in removed):
-            # The discarded episode may already be in stats.json (published just before info.json).
-            _recompute_stats(root, n)
-
-        total_frames = sum(int(r["length"]) for r in rows)
-        if int(info["total_frames"]) != total_frames:
-            info["total_frames"] = total_frames
-            _atomic_write_json(info, root / _INFO)
-
-    def _prune_tasks(self, info: dict) -> bool:
-        """Drop tasks beyond info's total_tasks (new tasks are appended, so committed indices stay)."""
-        import pandas as pd
-
-        path = self.root / _TASKS
-        if not path.exists():
-            return False
-        tasks = pd.read_parquet(path)
-        keep = tasks["task_index"] < int(info["total_tasks"])
-        if keep.all():
-            return False
-        tmp = path.with_name(path.name + ".tmp")
-        tasks[keep].to_parquet(tmp)
-        _replace(tmp, path)
-        return True
 
     def _repair_empty(self) -> None:
         """Clear an unreadable 0-episode dataset (info.json torn while being created)."""
         self._clean_staging()
         shutil.rmtree(self.root / "images", ignore_errors=True)
-        for name in (_INFO, _STATS, _TASKS):
+        for name in (INFO_PATH, STATS_PATH, TASKS_PATH):
             with contextlib.suppress(FileNotFoundError):
                 (self.root / name).unlink()
 
     def _remove_empty_dataset(self) -> None:
         """Undo the creation of a dataset that never got an episode (only the files we made)."""
-        info = _read_info(self.root)
+        info = read_info(self.root)
         if info is None or int(info["total_episodes"]) != 0:  # disk is the truth, not our counters
             return
-        for name in (_INFO, _STATS, _TASKS):
+        for name in (INFO_PATH, STATS_PATH, TASKS_PATH):
             with contextlib.suppress(FileNotFoundError):
                 (self.root / name).unlink()
-        for sub in (_EPISODES_DIR, "meta", "data", "videos", "images"):
+        for sub in (EPISODES_DIR, "meta", "data", "videos", "images"):
             path = self.root / sub
             if path.is_dir() and not any(p.is_file() for p in path.rglob("*")):
                 shutil.rmtree(path, ignore_errors=True)
@@ -635,71 +531,9 @@ def _is_vacant(root: Path) -> bool:
 
 
 def _has_payload(root: Path) -> bool:
-    return any(any((root / sub).rglob("*.parquet")) for sub in ("data", _EPISODES_DIR)) or any(
+    return any(any((root / sub).rglob("*.parquet")) for sub in ("data", EPISODES_DIR)) or any(
         (root / "videos").rglob("*.mp4")
     )
-
-
-def _read_info(root: Path) -> dict | None:
-    try:
-        with open(root / _INFO) as f:
-            info = json.load(f)
-    except (FileNotFoundError, json.JSONDecodeError):
-        return None
-    return info if isinstance(info, dict) and "total_episodes" in info else None
-
-
-def _fsync_file(path: Path) -> None:
-    fd = os.open(path, os.O_RDONLY)
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def _fsync_dir(path: Path) -> None:
-    with contextlib.suppress(OSError):  # not supported everywhere (e.g. Windows)
-        _fsync_file(path)
-
-
-def _replace(src: Path, dst: Path) -> None:
-    """Atomic, durable move of a complete file (fsync first so a power cut cannot reorder it)."""
-    _fsync_file(src)
-    os.replace(src, dst)
-
-
-def _atomic_write_json(data: dict, path: Path) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w") as f:
-        json.dump(data, f, indent=4, ensure_ascii=False)
-    _replace(tmp, path)
-
-
-def _atomic_write_parquet(table: pa.Table, path: Path) -> None:
-    import pyarrow.parquet as pq
-
-    tmp = path.with_name(path.name + ".tmp")
-    pq.write_table(table, tmp, compression="snappy")
-    _replace(tmp, path)
-
-
-def _recompute_stats(root: Path, num_episodes: int) -> None:
-    """stats.json = aggregate of the per-episode stats LeRobot stores in meta/episodes."""
-    import numpy as np
-    import pyarrow.parquet as pq
-    from lerobot.datasets.compute_stats import aggregate_stats
-    from lerobot.datasets.utils import serialize_dict, unflatten_dict
-
-    per_episode = []
-    for path in sorted((root / _EPISODES_DIR).glob("*/*.parquet")):
-        table = pq.read_table(path)
-        cols = [c for c in table.column_names if c.startswith("stats/")]
-        for row in table.select(["episode_index", *cols]).to_pylist():
-            if int(row.pop("episode_index")) < num_episodes:
-                flat = {k.removeprefix("stats/"): np.asarray(v) for k, v in row.items() if v is not None}
-                per_episode.append(unflatten_dict(flat))
-    if per_episode:
-        _atomic_write_json(serialize_dict(aggregate_stats(per_episode)), root / _STATS)
 
 
 @contextlib.contextmanager

@@ -108,11 +108,13 @@ def tasks_for(policy_cfg, task: str) -> list[str]:
     return list(TASKS) if task == "all" else [check_task_name(task)]
 
 
-def make_task_env(env_cfg, task: str, n_envs: int, action_log: dict | None = None, recorder=None, policy=None):
+def make_task_env(env_cfg, task: str, n_envs: int, action_log: dict | None = None, recorder=None, policy=None,
+                  human_view_size: int = 0):
     """A SyncVectorEnv of `n_envs` copies of one task's env (same-step autoreset, as lerobot's make_env).
 
     With `action_log`, each seeded episode's commanded actions and success land in it, keyed by seed. With a
-    `recorder` (a `lerobot_lfp.viz.rollout_recorder.RolloutRecorder`), env 0's first episode is recorded.
+    `recorder` (a `lerobot_lfp.viz.rollout_recorder.RolloutRecorder`), env 0's first episode is recorded, with
+    the static camera rendered for the human at `human_view_size` px when the env has no cameras.
     """
     import gymnasium as gym
 
@@ -128,7 +130,7 @@ def make_task_env(env_cfg, task: str, n_envs: int, action_log: dict | None = Non
         if recorder is not None and i == 0:
             from lerobot_lfp.evaluation.rerun_log import RerunLog
 
-            env = RerunLog(env, recorder, policy)
+            env = RerunLog(env, recorder, policy, human_view_size)
         return env
 
     return gym.vector.SyncVectorEnv([lambda i=i: make_one(i) for i in range(n_envs)],
@@ -149,12 +151,12 @@ def check_env_matches_policy(policy_cfg, env_cfg) -> None:
 
 def evaluate(loaded: LoadedPolicy, env_cfg, tasks: list[str], episodes_per_task: int, *, seed: int = 0,
              batch_size: int = 10, videos_dir: Path | None = None, videos_per_task: int = 0,
-             record_actions: bool = False, progress: bool = False, recorder=None) -> dict:
+             record_actions: bool = False, progress: bool = False, recorder=None, human_view_size: int = 0) -> dict:
     """Run `episodes_per_task` seeded cases (seeds seed..seed+n-1) of each task; LeRobot's eval_info schema + report.
 
     Returns {"per_task": [...], "per_group": {...}, "overall": {...}} as lerobot-eval writes it, plus "report"
     (per-task success with 95% intervals and the average) and, with `record_actions`, "retries". With a
-    `recorder`, the first episode of each task is recorded for rerun.
+    `recorder`, the first episode of each task is recorded for rerun (`human_view_size`: see make_task_env).
     """
     from unittest import mock
 
@@ -172,7 +174,8 @@ def evaluate(loaded: LoadedPolicy, env_cfg, tasks: list[str], episodes_per_task:
     per_task, successes, rollouts = [], {}, []
     for task_id, task in enumerate(tasks):
         log: dict | None = {} if record_actions else None
-        env = make_task_env(env_cfg, task, min(batch_size, episodes_per_task), log, recorder, loaded.policy)
+        env = make_task_env(env_cfg, task, min(batch_size, episodes_per_task), log, recorder, loaded.policy,
+                            human_view_size)
         try:
             # lerobot-eval hides its per-step bars only under slurm; without a terminal they would fill the log.
             with torch.no_grad(), mock.patch.object(lerobot_eval, "inside_slurm", lambda: not sys.stderr.isatty()):

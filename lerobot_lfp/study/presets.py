@@ -18,10 +18,10 @@ PAPER = {
 # The paper's action recipe (absolute poses, one discretized logistic mixture over all 8 dims, the gripper
 # included); the same fields as configs/*_paper.json. The study trains lmp and gcbc with it beside the defaults.
 # The GRU with one action a step: the paper's policy network (and lmp's / gcbc's defaults before the play recipe).
-# With the paper's windows: kappa ~ U{16..32} on every step.
+# With the paper's windows: kappa ~ U{16..32} on every step, and one loss weight for all action dims.
 PAPER_POLICY_NETWORK = {"policy_network": "rnn", "goal_state_difference": False, "chunk_size": 1,
                         "n_action_steps": 1, "kappa_low": 16, "kappa_high": 32, "min_goal_offset": 0,
-                        "window_sampling": "uniform", "loss_steps": 0}
+                        "window_sampling": "uniform", "loss_steps": 0, "continuous_loss_weight": 1.0}
 PAPER_RECIPE = ["--policy.action_space=absolute", "--policy.gripper_head=continuous",
                 "--policy.action_head=logistic_mixture", "--policy.num_mixtures=10", "--policy.num_bins=256",
                 "--policy.mixture_init_log_scale=0.0", "--policy.mixture_log_scale_min=-7.0",
@@ -82,8 +82,9 @@ PRESETS = {
     "state": Preset(
         name="state", play_minutes=180, episode_minutes=3, demos_per_task=100, random_minutes=60,
         # Fair budgets: gcbc as many steps as lmp (they differ only by the plan); mtbc as many as lmp on half the
-        # data (90 min of demos vs 180 of play); each bc 1,500 on ~4 min of demos, 9x lmp's steps per minute.
-        steps={"lmp": 7500, "gcbc": 7500, "mtbc": 7500, "bc": 1500},
+        # data (90 min of demos vs 180 of play); each bc 2,000 (its validation trials' budget) on ~5 min of demos,
+        # 10x lmp's steps per minute.
+        steps={"lmp": 7500, "gcbc": 7500, "mtbc": 7500, "bc": 2000},
         save_every={"lmp": 1500, "gcbc": 1500, "mtbc": 1500, "bc": 500},
         ablation_minutes=(30, 60), ablation_steps=7500, val_episodes_per_task=2, test_episodes_per_task=20,
         perturbations=(0.0, 0.1, 0.2, 0.3, 0.4), perturbed_episodes_per_task=10,

@@ -80,6 +80,8 @@ class RolloutRecorder:
         self.step = 0
         self.events: OracleEventTracker | None = None
         self._last_plan: dict | None = None
+        self._task, self._replans = "", 0
+        self.summaries: list[dict] = []  # one per finished episode: task, steps, success, replans
         log_scene_geometry(rec, self.scene)
         declare_series(rec)
 
@@ -100,6 +102,7 @@ class RolloutRecorder:
         self.step = 0
         self.poses.reset()
         self._last_plan = None
+        self._task, self._replans = task, 0
         self._at(0)
         self.rec.log("events/episode", rr.TextLog(f"episode {self.episode} starts: task {task or '?'}",
                                                   level="INFO"))
@@ -127,6 +130,7 @@ class RolloutRecorder:
         if plan is not None and plan is not self._last_plan:
             log_plan(self.rec, plan)
             self._last_plan = plan
+            self._replans += 1
         self.step += 1
         self._at(self.step)
         self._log_observation(observation)
@@ -142,6 +146,8 @@ class RolloutRecorder:
         self.rec.log("events/episode", rr.TextLog(f"episode {self.episode} ends after {self.step} steps: "
                                                   f"{'success' if success else 'failure'}",
                                                   level="INFO" if success else "WARN"))
+        self.summaries.append({"task": self._task, "steps": self.step, "success": bool(success),
+                               "replans": self._replans})
 
     # ----- helpers ---------------------------------------------------------------------------------
     def _log_observation(self, observation: dict) -> None:

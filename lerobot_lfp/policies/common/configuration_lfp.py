@@ -210,24 +210,44 @@ class LfpConfig(PreTrainedConfig):
 
 
 @dataclass
-class PlayRecipeConfig(LfpConfig):
-    """Base of the play policies (lmp, gcbc), so the two differ only by the plan; not registered itself.
-
-    Their defaults are the play recipe that won results/recipe/'s trials on validation cases: an MLP policy network
-    fed goal - state, chunks of 16 actions executed whole, trained on steps at least 16 steps before their goal
-    (session 2's head-to-head); windows bounded by the first scene change after their start, up to 200 frames,
-    with the loss on 16 drawn steps of each, and the continuous head's loss weighted 25x against the gripper's
-    (session 3). configs/*_paper.json, *_pixels.json and the study's paper recipe
-    (`study.presets.PAPER_POLICY_NETWORK`) pin the paper's GRU with one action a step on uniform windows instead.
+class RecipeConfig(LfpConfig):
+    """The part of the recipe all four types share (not registered itself): an MLP policy network, chunks of 16
+    actions executed whole, the loss on 16 drawn steps of each window, and the continuous head's loss weighted 25x
+    against the gripper's. Each part won its trial on validation cases in results/recipe/ (gcbc on play in
+    sessions 2-3; bc on grasp_lift demos in session 4: 85% / 85% on two seeds against the GRU's 70% / 60%).
     """
 
     policy_network: str = "mlp"
-    goal_state_difference: bool = True
     chunk_size: int = 16
     n_action_steps: int = 16
+    loss_steps: int = 16
+    continuous_loss_weight: float = 25.0
+
+
+@dataclass
+class PlayRecipeConfig(RecipeConfig):
+    """Base of the play policies (lmp, gcbc), so the two differ only by the plan; not registered itself.
+
+    On top of RecipeConfig, what the play trials of results/recipe/ chose on validation cases: the network fed
+    goal - state, trained on steps at least 16 steps before their goal (session 2's head-to-head); windows bounded
+    by the first scene change after their start, up to 200 frames (session 3). configs/*_paper.json, *_pixels.json
+    and the study's paper recipe (`study.presets.PAPER_POLICY_NETWORK`) pin the paper's GRU with one action a step
+    on uniform windows instead.
+    """
+
+    goal_state_difference: bool = True
     kappa_low: int = 17
     kappa_high: int = 200
     min_goal_offset: int = 16
     window_sampling: str = "scene_change"
-    loss_steps: int = 16
-    continuous_loss_weight: float = 25.0
+
+
+@dataclass
+class DemoRecipeConfig(RecipeConfig):
+    """Base of the demo policies (bc, mtbc); not registered itself. Absolute actions won bc's trials on demos
+    (results/recipe/: 85% against 5% relative with the MLP and chunks, 70% against 45% with the GRU); mtbc learns
+    from the same demos. Windows stay uniform over 16-32 frames: a demo is one task, so there is no scene change to
+    bound them by.
+    """
+
+    action_space: str = "absolute"

@@ -1,6 +1,6 @@
 """`mtbc` as a LeRobot policy.
 
-Multitask BC: the same perception and RNN policy conditioned on a task id (an embedding of the task name), trained
+Multitask BC: the same perception and policy network conditioned on a task id (an embedding of the task name), trained
 on the demos of all 18 tasks.
 """
 
