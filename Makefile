@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 export HF_HUB_OFFLINE := 1
 export MUJOCO_GL ?= egl
 
-.PHONY: install demo test lint bench bench-learning recipe reproduce clean
+.PHONY: install demo test test-lerobot-0.6 lint bench bench-learning recipe reproduce clean
 PRESET ?= smoke
 
 install: $(STAMP)
@@ -24,6 +24,11 @@ demo: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+# The same suite against LeRobot 0.6.x on Python 3.13, in a Debian 13 root that .ci/lerobot-0.6.sh builds once
+# (debootstrap, then pip; cached in ~/.cache/lerobot_lfp/lerobot-0.6). Needs root: chroot and bind mounts.
+test-lerobot-0.6:
+	.ci/lerobot-0.6.sh python -m pytest -q
 
 lint: $(STAMP)
 	$(BIN)/ruff check lerobot_lfp lerobot_policy_lfp tests benchmarks

@@ -3,13 +3,15 @@
 #
 #   .ci/lerobot-0.6.sh python -m pytest -q          # from the repo root; the command runs in /src
 #
-# The root and its venv are cached in .lerobot06/ (git-ignored; ~6 GB): built on the first call (about 1 min
-# for the root, a few for the pip install), reused after. The source tree is bind-mounted at /src and installed
-# into the venv in editable mode, so the command sees this checkout. Needs root (debootstrap, chroot, mount).
+# The root and its venv are cached outside the checkout, in $LEROBOT06_CACHE (default
+# ~/.cache/lerobot_lfp/lerobot-0.6, ~6 GB), so a clean clone (CI) reuses them: built on the first call (about
+# 1 min for the root, a few for the pip install), reused after. The source tree is bind-mounted at /src and
+# installed into the venv in editable mode, so the command sees this checkout. Needs root (debootstrap, chroot,
+# mount). Two calls at once would share one /src mount: they are serialised with a lock.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 HERE=$PWD
-CACHE=$HERE/.lerobot06
+CACHE=${LEROBOT06_CACHE:-$HOME/.cache/lerobot_lfp/lerobot-0.6}
 ROOT=$CACHE/root
 LEROBOT_VERSION=${LEROBOT_VERSION:-0.6.1}
 VENV=/opt/lerobot-$LEROBOT_VERSION
@@ -30,6 +32,8 @@ if [[ -f /etc/ssl/certs/ca-certificates.crt ]]; then cp /etc/ssl/certs/ca-certif
 if [[ -f /etc/pip.conf ]]; then cp /etc/pip.conf "$ROOT/etc/pip.conf"; fi
 
 mkdir -p "$ROOT/src" "$ROOT/proc" "$ROOT/dev"
+exec 9>"$CACHE/.lock"
+flock 9
 mounted=()
 cleanup() { for ((i = ${#mounted[@]} - 1; i >= 0; i--)); do umount -l "${mounted[i]}" 2>/dev/null || true; done; }
 trap cleanup EXIT

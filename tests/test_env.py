@@ -61,7 +61,7 @@ def test_replaying_expert_actions_succeeds_and_terminates():
 
 
 def test_zero_like_actions_do_not_succeed_and_time_out():
-    env = PlaygroundEnv(task="open_sliding", cameras=(), max_episode_steps=40)
+    env = PlaygroundEnv(task="open_sliding", cameras=(), episode_steps=40)
     obs, _ = env.reset(seed=0)
     hold = np.concatenate([obs["agent_pos"][:7], [0.0]])
     for _ in range(40):
@@ -121,3 +121,22 @@ def test_bad_input_gives_clear_errors():
         env.step(bad)
     with pytest.raises(ValueError, match="zero norm"):
         env.step(np.array([0.4, 0.0, 0.2, 0, 0, 0, 0, 0.0]))
+
+
+
+def test_the_configs_episode_length_is_where_the_env_and_lerobots_rollout_stop():
+    """gym.make would keep a max_episode_steps for a TimeLimit the env cannot see (it stopped at its default 300)."""
+    from lerobot_lfp.envs.configuration_playground import PlaygroundEnvConfig
+
+    cfg = PlaygroundEnvConfig(task="open_drawer", cameras=[], episode_length=310)
+    env = gym.vector.SyncVectorEnv([lambda: gym.make(cfg.gym_id, disable_env_checker=True, **cfg.gym_kwargs)])
+    assert env.call("_max_episode_steps") == (310,)
+    env.reset(seed=[0])
+    action = np.array([[0.4, 0.0, 0.3, 0.0, 1.0, 0.0, 0.0, 0.0]], dtype=np.float32)  # hover, top-down, open
+    steps, truncated = 0, [False]
+    while not truncated[0] and steps < 400:
+        _, _, terminated, truncated, _ = env.step(action)
+        steps += 1
+        assert not terminated[0]
+    assert steps == 310
+    env.close()

@@ -8,6 +8,7 @@ from lerobot.configs.types import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 
+from lerobot_lfp.envs.chains import CHAIN_LENGTH
 from lerobot_lfp.envs.controller import ACTION_DIM
 from lerobot_lfp.envs.playground_env import CAMERAS, check_env_task
 from lerobot_lfp.envs.registration import gym_id
@@ -17,7 +18,8 @@ from lerobot_lfp.envs.scene import STATE_DIM
 @EnvConfig.register_subclass("playground")
 @dataclass
 class PlaygroundEnvConfig(EnvConfig):
-    """The play desk. `task`: one of the 18 tasks, `all` (seed s -> task s % 18) or `play`.
+    """The play desk. `task`: one of the 18 tasks, `all` (seed s -> task s % 18), `play`, or `chain` (seed s ->
+    chain case s: five goals in turn, `episode_length` steps at most for each).
 
     `cameras=[]` gives a state-only env. The goal travels as extra `pixels` entries
     (`goal_<camera>`) and as `robot_state.goal_state` (see `playground_env`).
@@ -60,10 +62,14 @@ class PlaygroundEnvConfig(EnvConfig):
 
     @property
     def gym_kwargs(self) -> dict:
+        # `episode_steps`, not gym.make's max_episode_steps: gym.make would keep that for a TimeLimit the env cannot
+        # see. A chain may take episode_length steps for each of its five subtasks.
+        chain = self.task == "chain"
         return {
             "cameras": tuple(self.cameras),
             "image_size": self.image_size,
-            "max_episode_steps": self.episode_length,
+            "episode_steps": self.episode_length * (CHAIN_LENGTH if chain else 1),
+            **({"subtask_steps": self.episode_length} if chain else {}),
             "perturbation": self.perturbation,
             "split": self.split,
             "render_mode": self.render_mode,

@@ -8,8 +8,11 @@ LeRobot 0.4.4's `preprocess_observation` keeps exactly these keys (it drops any 
 reaches a policy as ``observation.images.goal_<camera>`` and ``observation.robot_state["goal_state"]``.
 
 ``task`` is one of the 18 tasks (each reset is one seeded test case: seed -> case index), ``"all"``
-(seed s runs task ``TASKS[s % 18]``, case ``s // 18``), or ``"play"`` (random scene, no goal, no
-success; the goal entries then hold the start observation).
+(seed s runs task ``TASKS[s % 18]``, case ``s // 18``), ``"play"`` (random scene, no goal, no
+success; the goal entries then hold the start observation), or ``"chain"`` (seed s runs chain case s of
+`envs.chains`: five goals in turn, the next given once the current subtask's oracle fires, judged against the scene
+when that goal was given; at most ``subtask_steps`` steps per subtask; reward 1 per finished subtask, so
+LeRobot's ``sum_reward`` is the chain's length, and ``is_success`` means all five).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from lerobot_lfp.envs.chains import CHAIN_LENGTH, ChainCase, chain_case
 from lerobot_lfp.envs.controller import ACTION_HIGH, ACTION_LOW, EndEffectorController
 from lerobot_lfp.envs.initial_state import MAX_PERTURBATION, apply_scene, sample_scene
 from lerobot_lfp.envs.scene import STATE_DIM, Scene, SceneState
@@ -27,7 +31,7 @@ from lerobot_lfp.envs.tasks import TASKS, achieved, check_task_name, snapshot
 from lerobot_lfp.envs.test_cases import TestCase, make_test_case
 
 CAMERAS = ("static", "gripper")
-SPECIAL_TASKS = ("all", "play")
+SPECIAL_TASKS = ("all", "play", "chain")
 
 
 def check_env_task(task: str) -> str:
@@ -43,8 +47,8 @@ class PlaygroundEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
 
     def __init__(self, task: str = "all", cameras: tuple[str, ...] | list[str] = CAMERAS, image_size: int = 128,
-                 max_episode_steps: int = 300, perturbation: float = 0.0, split: str = "test",
-                 render_mode: str = "rgb_array", ik_iterations: int = 2) -> None:
+                 episode_steps: int = 300, perturbation: float = 0.0, split: str = "test",
+                 render_mode: str = "rgb_array", ik_iterations: int = 2, subtask_steps: int = 300) -> None:
         self.task = check_env_task(task)
         self.cameras = tuple(cameras)
         unknown = [c for c in self.cameras if c not in CAMERAS]
@@ -54,13 +58,22 @@ class PlaygroundEnv(gym.Env):
             raise ValueError(f"image_size must be >= 16 pixels, got {image_size}")
         if not 0.0 <= perturbation <= MAX_PERTURBATION:
             raise ValueError(f"perturbation {perturbation} m is outside [0, {MAX_PERTURBATION}] m")
+        if self.task == "chain" and perturbation > 0:
+            raise ValueError("chains start from their own seeded scene; perturbation must be 0 for task 'chain'")
         if render_mode != "rgb_array":
             raise ValueError(f"render_mode {render_mode!r} is not supported; expected 'rgb_array'")
         self.image_size = image_size
         self.perturbation = perturbation
         self.split = split
         self.render_mode = render_mode
-        self._max_episode_steps = max_episode_steps
+        # Truncation is the env's own (not a gym.make TimeLimit, whose limit the env cannot see); LeRobot's rollout
+        # reads this attribute for its step limit.
+        if episode_steps < 1:
+            raise ValueError(f"episode_steps must be >= 1, got {episode_steps}")
+        self._max_episode_steps = episode_steps
+        if subtask_steps < 1:
+            raise ValueError(f"subtask_steps must be >= 1, got {subtask_steps}")
+        self._subtask_max_steps = subtask_steps  # task "chain": the steps each subtask may take
         self.scene = Scene()
         self.controller = EndEffectorController(self.scene, iterations=ik_iterations)
         self._renderer = None
@@ -74,6 +87,10 @@ class PlaygroundEnv(gym.Env):
         self.observation_space = spaces.Dict(obs)
         self.current_task = TASKS[0] if self.task == "all" else self.task
         self.test_case: TestCase | None = None
+        self.chain_case: ChainCase | None = None
+        self.chain_done = 0  # subtasks of the current chain finished so far
+        self._chain_goal_images: list[dict[str, np.ndarray]] = []
+        self._subtask_steps = 0
         self._goal_state = np.zeros(STATE_DIM, dtype=np.float32)
         self._goal_images: dict[str, np.ndarray] = {}
         self._start = None
@@ -91,6 +108,9 @@ class PlaygroundEnv(gym.Env):
         if seed is None:
             seed = int(self.np_random.integers(0, 2**31 - 1))
         task = check_env_task(options.get("task", self.task))
+        self.chain_case, self.chain_done, self._subtask_steps = None, 0, 0
+        if task == "chain":
+            return self._reset_chain(seed)
         if task == "all":
             task, index = TASKS[seed % len(TASKS)], seed // len(TASKS)
         else:
@@ -130,6 +150,8 @@ class PlaygroundEnv(gym.Env):
     def step(self, action: np.ndarray):
         self.controller.step(action)
         self._steps += 1
+        if self.chain_case is not None:
+            return self._step_chain()
         success = self.current_task != "play" and achieved(self.current_task, self._start, snapshot(self.scene))
         truncated = self._steps >= self._max_episode_steps
         info = {"is_success": bool(success), "task": self.current_task}
@@ -142,6 +164,46 @@ class PlaygroundEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+    # ----- chains ----------------------------------------------------------------------------------
+    def _reset_chain(self, seed: int):
+        case = chain_case(seed, self.split)
+        self.chain_case = case
+        self._chain_goal_images = []
+        if self.cameras:  # each subtask's goal images, rendered from the scene the expert left
+            for goal in case.goal_scenes:
+                self.scene.set_state(goal)
+                self._chain_goal_images.append(self._render_cameras())
+        self.scene.set_state(case.initial)
+        self.controller.reset()
+        self._steps = 0
+        self._give_subtask(0)
+        return self._observation(), self._chain_info()
+
+    def _give_subtask(self, k: int) -> None:
+        """Make subtask k the goal: its oracle is judged against the scene from now on."""
+        case = self.chain_case
+        self.current_task = case.tasks[k]
+        self._goal_state = np.asarray(case.goal_states[k], dtype=np.float32)
+        self._goal_images = self._chain_goal_images[k] if self._chain_goal_images else {}
+        self._start = snapshot(self.scene)
+        self._subtask_steps = 0
+
+    def _step_chain(self):
+        self._subtask_steps += 1
+        finished = achieved(self.current_task, self._start, snapshot(self.scene))
+        if finished:
+            self.chain_done += 1
+            if self.chain_done < CHAIN_LENGTH:
+                self._give_subtask(self.chain_done)
+        complete = self.chain_done == CHAIN_LENGTH
+        truncated = not complete and (self._subtask_steps >= self._subtask_max_steps
+                                      or self._steps >= self._max_episode_steps)
+        return self._observation(), float(finished), complete, bool(truncated), self._chain_info()
+
+    def _chain_info(self) -> dict:
+        return {"is_success": self.chain_done == CHAIN_LENGTH, "task": self.current_task,
+                "chain_length": self.chain_done}
 
     # ----- helpers ---------------------------------------------------------------------------------
     def _observation(self) -> dict:

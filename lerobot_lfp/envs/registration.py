@@ -1,4 +1,4 @@
-"""gymnasium ids: `lerobot_lfp/playground-<task>` for the 18 tasks, `all` and `play`."""
+"""gymnasium ids: `lerobot_lfp/playground-<task>` for the 18 tasks, `all`, `play` and `chain`."""
 
 from __future__ import annotations
 

@@ -5,6 +5,10 @@ TASKS[(seed+i) % 18]) but reports one pooled rate. This entry point parses the s
 evaluates `--eval.n_episodes` seeded cases *per task* (bc: only its own task) through LeRobot's `eval_policy`,
 and writes `eval_info.json` (LeRobot's schema plus `report`) and `eval_tasks.md` into `--output_dir`.
 `--rerun=FILE.rrd` (ours, not lerobot-eval's) also records the first episode of each task for rerun.
+
+`--chains=N` (ours too) evaluates N chains of five goals instead (`--env.task=chain`, CALVIN's protocol; see
+`evaluation.chains`): `eval_info.json` gets a `chains` report and `eval_chains.md` its tables, with a video (and,
+with `--rerun`, a recording) of the first chain. `--env.episode_length` is then the step limit per subtask.
 """
 
 from __future__ import annotations
@@ -25,22 +29,30 @@ def _policy_path_arg(argv: list[str]) -> str | None:
     return None
 
 
-def _pop_rerun_arg(argv: list[str]) -> tuple[list[str], str | None]:
-    rest, path = [], None
+def _pop_own_args(argv: list[str]) -> tuple[list[str], str | None, int | None]:
+    """Take `--rerun=FILE.rrd` and `--chains=N` (this command's own) out of lerobot-eval's arguments."""
+    rest, path, chains = [], None, None
     for a in argv:
         if a.startswith("--rerun="):
             path = a.split("=", 1)[1]
+        elif a.startswith("--chains="):
+            value = a.split("=", 1)[1]
+            if not value.isdigit() or int(value) < 1:
+                raise ValueError(f"{a!r}: expected the number of chains, an integer >= 1")
+            chains = int(value)
         else:
             rest.append(a)
-    return rest, path
+    return rest, path, chains
 
 
-def run(cfg, rerun_path: str | None = None) -> dict:
+def run(cfg, rerun_path: str | None = None, chains: int | None = None) -> dict:
     """Evaluate `cfg` (a lerobot EvalPipelineConfig) and write the results into its output_dir."""
     from lerobot_lfp.evaluation.runner import evaluate, load_policy, tasks_for
     from lerobot_lfp.evaluation.stats import report_markdown
 
     loaded = load_policy(cfg.policy.pretrained_path, device=str(cfg.policy.device or "cpu"), policy_cfg=cfg.policy)
+    if chains is not None:
+        return _run_chains(cfg, loaded, chains, rerun_path)
     tasks = tasks_for(loaded.config, cfg.env.task or "all")
     out = Path(cfg.output_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -69,6 +81,37 @@ def run(cfg, rerun_path: str | None = None) -> dict:
     return result
 
 
+def _run_chains(cfg, loaded, chains: int, rerun_path: str | None) -> dict:
+    from lerobot_lfp.evaluation.chains import CHAIN_TASK, chain_markdown, evaluate_chains
+
+    if cfg.env.task not in (CHAIN_TASK, "all"):  # "all" is the env's default: not a choice the user made
+        raise ValueError(f"--chains runs --env.task={CHAIN_TASK}; got --env.task={cfg.env.task}")
+    cfg.env.task = CHAIN_TASK
+    out = Path(cfg.output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    rec = recorder = None
+    if rerun_path:
+        from lerobot_lfp.viz.rerun_sinks import close_recording, open_recording
+        from lerobot_lfp.viz.rollout_recorder import RolloutRecorder
+
+        rec = open_recording("lerobot_lfp_eval_chains", save=rerun_path)
+        recorder = RolloutRecorder(rec)
+    try:
+        result = evaluate_chains(loaded, cfg.env, chains, seed=cfg.seed or 0, batch_size=cfg.eval.batch_size,
+                                 videos_dir=out / "videos", videos=1, recorder=recorder, progress=True)
+    finally:
+        if rec is not None:
+            close_recording(rec)
+    (out / "eval_info.json").write_text(json.dumps(result, indent=2) + "\n")
+    title = (f"{loaded.config.type} on {chains} {cfg.env.split} chains (seeds {cfg.seed or 0}.."
+             f"{(cfg.seed or 0) + chains - 1}, at most {cfg.env.episode_length} steps per subtask)")
+    (out / "eval_chains.md").write_text(chain_markdown(result["chains"], title))
+    r = result["chains"]
+    print(f"average length {r['average_length']:.2f} of 5 (95% CI {r['average_length_ci95'][0]:.2f}-"
+          f"{r['average_length_ci95'][1]:.2f}, {r['chains']} chains); wrote {out / 'eval_info.json'}")
+    return result
+
+
 def main(argv: list[str] | None = None) -> int:
     from lerobot.configs import parser
     from lerobot.configs.eval import EvalPipelineConfig
@@ -76,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     import lerobot_lfp
     from lerobot_lfp.evaluation.runner import check_policy_path
 
-    args, rerun_path = _pop_rerun_arg(sys.argv[1:] if argv is None else argv)
+    args, rerun_path, chains = _pop_own_args(sys.argv[1:] if argv is None else argv)
     if rerun_path is not None and not rerun_path.endswith(".rrd"):
         raise ValueError(f"--rerun={rerun_path}: the recording file must end in .rrd")
     path = _policy_path_arg(args)
@@ -85,7 +128,7 @@ def main(argv: list[str] | None = None) -> int:
     check_policy_path(path)
     lerobot_lfp.register()
     def entry(cfg):
-        return run(cfg, rerun_path)
+        return run(cfg, rerun_path, chains)
 
     entry.__annotations__ = {"cfg": EvalPipelineConfig}  # parser.wrap reads the config class from here
     saved = sys.argv

@@ -241,7 +241,10 @@ class LfpPolicy(PreTrainedPolicy):
         self._hidden: Tensor | None = None
         self._context: Tensor | None = None
         self._steps = 0
-        self._queue: list[Tensor] = []
+        self._chunk: Tensor | None = None  # (B, n_action_steps, A): each row's current chunk
+        self._chunk_pos: Tensor | None = None  # (B,): the next action of each row's chunk
+        self._goal_key: Tensor | None = None  # (B, ...): the goal (and task) each row's chunk was made for
+        self._goal_changed: Tensor | None = None  # (B,) bool, this step
 
     def forward(self, batch: dict[str, Tensor], reduction: str = "mean") -> tuple[Tensor, dict]:
         state = batch[OBS_STATE]
@@ -358,14 +361,27 @@ class LfpPolicy(PreTrainedPolicy):
     def select_action(self, batch: dict[str, Tensor]) -> Tensor:
         """One action for the current step; the RNN state carries over until `reset()`.
 
-        The RNN steps on every observation; a new chunk's first `n_action_steps` actions are queued whenever
-        the queue is empty (1 / 1: a fresh action every step).
+        The RNN steps on every observation. A row takes a new chunk (its first `n_action_steps` actions) when its
+        current one is used up (1 / 1: a fresh action every step), or at once when its goal or task changed: a
+        chain of goals (`--env.task=chain`) hands the next goal mid-episode, and the old chunk was made for the old
+        one. Rows that move in step (every episode of one evaluation batch) take their chunks together.
         """
         self.eval()
         hidden, ee_pose = self._step(batch)
-        if not self._queue:
-            self._queue = list(self._decode(hidden, ee_pose)[:, : self.config.n_action_steps].unbind(1))
-        return self._queue.pop(0)
+        n = self.config.n_action_steps
+        b = hidden.shape[0]
+        if self._chunk is None or self._chunk.shape[0] != b:
+            self._chunk, self._chunk_pos = None, torch.full((b,), n, dtype=torch.long, device=hidden.device)
+        renew = self._chunk_pos >= n
+        if self._goal_changed is not None:
+            renew = renew | self._goal_changed
+        if bool(renew.any()):
+            fresh = self._decode(hidden, ee_pose)[:, :n]
+            self._chunk = fresh if self._chunk is None else torch.where(renew[:, None, None], fresh, self._chunk)
+            self._chunk_pos = torch.where(renew, torch.zeros_like(self._chunk_pos), self._chunk_pos)
+        action = self._chunk[torch.arange(b, device=hidden.device), self._chunk_pos]
+        self._chunk_pos = self._chunk_pos + 1
+        return action
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
@@ -391,9 +407,10 @@ class LfpPolicy(PreTrainedPolicy):
                 raise ValueError(f"{self.name} was trained with cameras {sorted(images)} but the goal images "
                                  "are missing; run the env with the same cameras")
             goal = self.net.encode(goal_state[:, None], {k: v[:, None] for k, v in goal_images.items()})[:, 0]
+        task = self._task_ids(batch, state.shape[0], state.device) if self.use_task else None
+        self._goal_changed = self._note_goal(goal_state if self.use_goal or self.use_plan else None, task)
         if self.use_plan:
             z = self._run_time_plan(features[:, 0], goal)
-        task = self._task_ids(batch, state.shape[0], state.device) if self.use_task else None
         difference = (goal_state - current)[:, None] if self.net.use_difference else None
         hidden = self._rnn_step(self.net.policy_step_inputs(features, goal, z, task, difference))
         self._steps += 1
@@ -401,6 +418,19 @@ class LfpPolicy(PreTrainedPolicy):
         if ee_pose is not None and ee_pose.dim() == 3:  # (B, 2, 7) with the goal stacked on
             ee_pose = ee_pose[:, 0]
         return hidden, None if ee_pose is None else ee_pose[:, None]
+
+    def _note_goal(self, goal_state: Tensor | None, task: Tensor | None) -> Tensor | None:
+        """(B,) bool: the rows whose goal state or task differs from the previous step's (none at the first)."""
+        parts = [goal_state] if goal_state is not None else []
+        if task is not None:
+            parts.append(task[:, None].to(torch.float32))
+        if not parts:
+            return None
+        key = torch.cat(parts, dim=-1)
+        previous, self._goal_key = self._goal_key, key
+        if previous is None or previous.shape != key.shape:
+            return torch.zeros(key.shape[0], dtype=torch.bool, device=key.device)
+        return (key - previous).abs().amax(dim=-1) > 1e-6
 
     def _rnn_step(self, inputs: Tensor) -> Tensor:
         """One run-time RNN step: carry the state, or re-run over the last `rnn_context` steps from zero."""

@@ -1,0 +1,126 @@
+"""Chains of five goals (`--env.task=chain`), evaluated with LeRobot's rollout and reported as CALVIN does.
+
+Each chain is one LeRobot episode: the env swaps in the next goal when the current subtask's oracle fires, gives a
+reward of 1 per finished subtask and ends the episode at the first subtask that runs out of steps. So the episode's
+`sum_reward` is the chain's length, the number of subtasks done in a row. Reported: the share of chains with at
+least 1..5 subtasks done (95% Wilson intervals), the average length with a 95% t-interval, and each task's success
+where it came up inside a chain (attempted: reached in the chain; done: finished there).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_lfp.envs.chains import CHAIN_LENGTH
+from lerobot_lfp.evaluation.stats import wilson_interval
+
+CHAIN_TASK = "chain"
+
+
+def mean_interval(values: list[float], confidence: float = 0.95) -> tuple[float, float]:
+    """Student-t interval of the mean (a single value or no spread: the value itself)."""
+    from scipy import stats
+
+    x = np.asarray(values, dtype=np.float64)
+    if len(x) == 0:
+        raise ValueError("no chains to report")
+    mean = float(x.mean())
+    if len(x) < 2 or float(x.std()) == 0.0:
+        return mean, mean
+    lo, hi = stats.t.interval(confidence, len(x) - 1, loc=mean, scale=stats.sem(x))
+    return float(lo), float(hi)
+
+
+def chain_report(lengths: list[int], chain_tasks: list[tuple[str, ...]]) -> dict:
+    """`lengths[i]`: subtasks chain i finished in a row; `chain_tasks[i]`: its five tasks in order."""
+    if len(lengths) != len(chain_tasks) or not lengths:
+        raise ValueError(f"need one length per chain, got {len(lengths)} lengths for {len(chain_tasks)} chains")
+    bad = [n for n in lengths if not 0 <= n <= CHAIN_LENGTH]
+    if bad:
+        raise ValueError(f"chain lengths must be in 0..{CHAIN_LENGTH}, got {bad}")
+    n = len(lengths)
+    at_least = {}
+    for k in range(1, CHAIN_LENGTH + 1):
+        hits = sum(length >= k for length in lengths)
+        lo, hi = wilson_interval(hits, n)
+        at_least[str(k)] = {"share": hits / n, "chains": hits, "ci95": [lo, hi]}
+    attempted: dict[str, int] = {}
+    done: dict[str, int] = {}
+    for length, tasks in zip(lengths, chain_tasks, strict=True):
+        for k, task in enumerate(tasks[: min(length + 1, CHAIN_LENGTH)]):
+            attempted[task] = attempted.get(task, 0) + 1
+            done[task] = done.get(task, 0) + int(k < length)
+    per_task = {t: {"success": done[t] / attempted[t], "done": done[t], "attempted": attempted[t],
+                    "ci95": list(wilson_interval(done[t], attempted[t]))} for t in sorted(attempted)}
+    lo, hi = mean_interval(lengths)
+    return {"chains": n, "average_length": float(np.mean(lengths)), "average_length_ci95": [lo, hi],
+            "at_least": at_least, "per_task": per_task, "lengths": [int(x) for x in lengths]}
+
+
+def chain_markdown(report: dict, title: str) -> str:
+    lo, hi = report["average_length_ci95"]
+    lines = [f"### {title}", "", f"Average length **{report['average_length']:.2f}** of {CHAIN_LENGTH} "
+             f"(95% CI {lo:.2f}-{hi:.2f}, {report['chains']} chains).", "",
+             "| tasks done in a row | " + " | ".join(f">= {k}" for k in range(1, CHAIN_LENGTH + 1)) + " |",
+             "|---|" + "---|" * CHAIN_LENGTH,
+             "| share of chains | " + " | ".join(f"{100 * report['at_least'][str(k)]['share']:.0f}%"
+                                               for k in range(1, CHAIN_LENGTH + 1)) + " |", "",
+             "| task (inside chains) | done / attempted | success |", "|---|---|---|"]
+    for task, r in report["per_task"].items():
+        lines.append(f"| {task} | {r['done']} / {r['attempted']} | {100 * r['success']:.0f}% |")
+    return "\n".join(lines) + "\n"
+
+
+def evaluate_chains(loaded, env_cfg, n_chains: int, *, seed: int = 0, batch_size: int = 10,
+                    videos_dir: Path | None = None, videos: int = 0, recorder=None, progress: bool = False) -> dict:
+    """Run chain cases seed..seed+n_chains-1 of `env_cfg.split` through LeRobot's `eval_policy`.
+
+    `env_cfg.episode_length` is the step limit per subtask. Returns LeRobot's eval_info fields for the one "chain"
+    task plus "chains" (`chain_report`).
+    """
+    from unittest import mock
+
+    import torch
+    from lerobot.envs.factory import make_env_pre_post_processors
+    from lerobot.scripts import lerobot_eval
+    from lerobot.utils.random_utils import set_seed
+
+    from lerobot_lfp.envs.chains import chain_case
+    from lerobot_lfp.evaluation.runner import SINGLE_TASK_TYPES, check_env_matches_policy, make_task_env
+
+    if n_chains < 1:
+        raise ValueError(f"the number of chains must be >= 1, got {n_chains}")
+    if loaded.config.type in SINGLE_TASK_TYPES:
+        raise ValueError(f"a {loaded.config.type} policy does one task; chains need a goal- or task-conditioned "
+                         "policy (lmp, gcbc, mtbc)")
+    if env_cfg.task != CHAIN_TASK:
+        raise ValueError(f"chains run on --env.task={CHAIN_TASK}, got {env_cfg.task!r}")
+    check_env_matches_policy(loaded.config, env_cfg)
+    set_seed(seed)
+    env_pre, env_post = make_env_pre_post_processors(env_cfg=env_cfg, policy_cfg=loaded.config)
+    start = time.time()
+    env = make_task_env(env_cfg, CHAIN_TASK, min(batch_size, n_chains), None, recorder, loaded.policy)
+    try:
+        with torch.no_grad(), mock.patch.object(lerobot_eval, "inside_slurm", lambda: not sys.stderr.isatty()):
+            info = lerobot_eval.eval_policy(env, loaded.policy, env_pre, env_post, loaded.preprocessor,
+                                            loaded.postprocessor, n_episodes=n_chains, max_episodes_rendered=videos,
+                                            videos_dir=videos_dir, start_seed=seed)
+    finally:
+        env.close()
+    episodes = info["per_episode"]
+    lengths = [int(round(e["sum_reward"])) for e in episodes]
+    tasks = [chain_case(int(e["seed"]), env_cfg.split).tasks for e in episodes]
+    report = chain_report(lengths, tasks)
+    if progress:
+        print(f"  {n_chains} chains: average length {report['average_length']:.2f}", flush=True)
+    overall = {"pc_success": 100 * report["at_least"][str(CHAIN_LENGTH)]["share"], "n_episodes": len(episodes),
+               "avg_sum_reward": report["average_length"], "eval_s": time.time() - start}
+    per_task = [{"task_group": "playground", "task_id": 0, "task": CHAIN_TASK,
+                 "metrics": {"lengths": lengths, "seeds": [e["seed"] for e in episodes],
+                             "video_paths": info.get("video_paths", [])}}]
+    return {"per_task": per_task, "per_group": {"playground": dict(overall)}, "overall": overall, "chains": report}
+

@@ -1,0 +1,175 @@
+"""Chains of five goals: seeded cases the expert finishes, the env's goal hand-over, the policies' hook on a new goal,
+and `lerobot-lfp eval --chains` through LeRobot's own rollout."""
+
+import json
+import subprocess
+
+import numpy as np
+import pytest
+import torch
+from test_evaluation import ReplayPolicy, _identity_loaded
+
+from lerobot_lfp.envs.chains import CHAIN_LENGTH, chain_case, chain_seed
+from lerobot_lfp.envs.configuration_playground import PlaygroundEnvConfig
+from lerobot_lfp.envs.playground_env import PlaygroundEnv
+from lerobot_lfp.envs.tasks import TASKS
+from lerobot_lfp.envs.test_cases import case_seed
+from lerobot_lfp.evaluation.chains import chain_report, evaluate_chains
+
+
+def test_chain_cases_are_seeded_distinct_and_use_five_different_tasks():
+    a, b = chain_case(0, "val"), chain_case(1, "val")
+    assert a is chain_case(0, "val")  # drawn once per process
+    assert a.tasks != b.tasks
+    for case in (a, b, chain_case(0, "test")):
+        assert len(case.tasks) == CHAIN_LENGTH == len(set(case.tasks)) and set(case.tasks) <= set(TASKS)
+        assert len(case.goal_states) == len(case.expert_actions) == CHAIN_LENGTH
+    single = {case_seed(t, i, s) for t in TASKS for i in range(100) for s in ("test", "val", "train")}
+    chains = {chain_seed(i, s) for i in range(100) for s in ("test", "val")}
+    assert not single & chains and len(chains) == 200
+    with pytest.raises(ValueError, match="unknown split"):
+        chain_seed(0, "dev")
+
+
+def test_the_env_hands_over_each_goal_when_its_oracle_fires_and_the_experts_actions_finish_the_chain():
+    env = PlaygroundEnv(task="chain", cameras=("static",), image_size=32, split="val", episode_steps=1500)
+    obs, info = env.reset(seed=2)
+    case = env.chain_case
+    assert env.task_description == case.tasks[0] and info["chain_length"] == 0
+    np.testing.assert_allclose(obs["robot_state"]["goal_state"], case.goal_states[0])
+    goal_image = obs["pixels"]["goal_static"].copy()
+    ends = np.cumsum(case.expert_steps)
+    rewards, seen_tasks = [], []
+    for t, action in enumerate(np.concatenate(case.expert_actions), start=1):
+        obs, reward, terminated, truncated, info = env.step(action)
+        rewards.append(reward)
+        seen_tasks.append(info["task"])
+        if t in ends[:-1]:  # the next goal is in the very observation that finished this one
+            k = int(np.searchsorted(ends, t)) + 1
+            np.testing.assert_allclose(obs["robot_state"]["goal_state"], case.goal_states[k])
+            assert env.task_description == case.tasks[k]
+            assert not np.array_equal(obs["pixels"]["goal_static"], goal_image)
+            goal_image = obs["pixels"]["goal_static"].copy()
+        assert not truncated
+    assert terminated and info["is_success"] and info["chain_length"] == CHAIN_LENGTH
+    assert sum(rewards) == CHAIN_LENGTH and [t for t, r in enumerate(rewards, 1) if r] == list(ends)
+    env.close()
+
+
+def test_a_subtask_that_runs_out_of_steps_ends_the_chain():
+    first = chain_case(2, "val").expert_actions[0]
+    limit = len(first) + 5  # the first subtask fits, holding still through the second does not
+    env = PlaygroundEnv(task="chain", cameras=(), split="val", episode_steps=1500, subtask_steps=limit)
+    env.reset(seed=2)
+    hold = np.tile(first[-1], (2 * limit, 1))
+    steps = 0
+    for action in np.concatenate([first, hold]):
+        _, _, terminated, truncated, info = env.step(action)
+        steps += 1
+        if terminated or truncated:
+            break
+    assert truncated and not terminated and info["chain_length"] == 1
+    assert steps == len(first) + limit  # `limit` steps for the second subtask, then the end
+    with pytest.raises(ValueError, match="perturbation"):
+        PlaygroundEnv(task="chain", cameras=(), perturbation=0.2)
+
+
+def test_chain_report_counts_chains_by_length_and_tasks_where_they_came_up():
+    tasks = [("a", "b", "c", "d", "e"), ("a", "c", "b", "d", "e"), ("b", "a", "c", "d", "e")]
+    r = chain_report([5, 1, 0], tasks)
+    assert [r["at_least"][str(k)]["chains"] for k in range(1, 6)] == [2, 1, 1, 1, 1]
+    assert r["average_length"] == 2.0
+    lo, hi = r["average_length_ci95"]
+    assert lo < 2.0 < hi
+    # chain 1 reached c and failed it; chain 2 failed b at once.
+    assert r["per_task"]["c"] == {"success": 0.5, "done": 1, "attempted": 2, "ci95": r["per_task"]["c"]["ci95"]}
+    assert r["per_task"]["b"]["attempted"] == 2 and r["per_task"]["b"]["done"] == 1
+    assert chain_report([3, 3], tasks[:2])["average_length_ci95"] == [3.0, 3.0]
+    with pytest.raises(ValueError, match="0..5"):
+        chain_report([6], tasks[:1])
+
+
+def test_evaluate_chains_through_lerobots_rollout_measures_the_length():
+    env_cfg = PlaygroundEnvConfig(task="chain", cameras=[], split="val")
+    full = [np.concatenate(chain_case(i, "val").expert_actions) for i in (0, 1)]
+    two = np.concatenate(chain_case(2, "val").expert_actions[:2])
+    out = evaluate_chains(_identity_loaded(ReplayPolicy([*full, two])), env_cfg, 3, seed=0, batch_size=3)
+    assert out["chains"]["lengths"] == [5, 5, 2]
+    assert out["overall"]["avg_sum_reward"] == pytest.approx(4.0)
+    with pytest.raises(ValueError, match="env.task=chain"):
+        evaluate_chains(_identity_loaded(ReplayPolicy(full)), PlaygroundEnvConfig(task="all", cameras=[]), 1)
+
+
+def test_a_new_goal_gives_that_row_a_new_chunk_at_once_and_lmp_a_new_plan(checkpoint_kinds):
+    from lerobot_lfp.evaluation.runner import load_policy
+
+    for kind in ("gcbc", "lmp"):
+        loaded = load_policy(checkpoint_kinds[kind], device="cpu")
+        policy, pre = loaded.policy, loaded.preprocessor
+        policy.reset()
+        env = PlaygroundEnv(task="all", cameras=(), split="val")
+        obs, _ = env.reset(seed=0)
+        other = env.reset(seed=5)[0]["robot_state"]["goal_state"]
+
+        def batch(goal_rows, obs=obs, pre=pre):
+            from lerobot.envs.utils import preprocess_observation
+
+            o = {"agent_pos": np.stack([obs["agent_pos"]] * 2),
+                 "robot_state": {"goal_state": np.stack(goal_rows)}}
+            b = preprocess_observation(o)
+            b["task"] = ["", ""]
+            return pre(b)
+
+        goal = obs["robot_state"]["goal_state"]
+        for _ in range(3):
+            policy.select_action(batch([goal, goal]))
+        assert policy._chunk_pos.tolist() == [3, 3]
+        plan = policy._plan.clone() if kind == "lmp" else None
+        policy.select_action(batch([goal, other]))  # row 1 gets the next goal of a chain
+        assert policy._chunk_pos.tolist() == [4, 1]
+        if kind == "lmp":
+            assert torch.equal(policy._plan[0], plan[0]) and not torch.equal(policy._plan[1], plan[1])
+        env.close()
+
+
+@pytest.fixture(scope="module")
+def checkpoint_kinds(play_root, tmp_path_factory):
+    """Untrained gcbc and lmp checkpoints (random weights + processors) on state-only play."""
+    from lerobot.configs.policies import PreTrainedConfig
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from lerobot.policies.factory import make_policy, make_pre_post_processors
+
+    base = tmp_path_factory.mktemp("chain_ckpt")
+    torch.manual_seed(0)
+    ds = LeRobotDataset("t/play", root=play_root)
+    out = {}
+    for kind in ("gcbc", "lmp"):
+        cfg = PreTrainedConfig.get_choice_class(kind)(device="cpu", image_keys=[], policy_mlp_dims=(32, 32),
+                                                      state_hidden_dims=(32,))
+        policy = make_policy(cfg, ds_meta=ds.meta)
+        pre, post = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
+        for thing in (policy, pre, post):
+            thing.save_pretrained(base / kind)
+        out[kind] = base / kind
+    return out
+
+
+def test_lerobot_lfp_eval_chains_and_stock_lerobot_eval_on_the_chain_env(checkpoint_kinds, tmp_path, bin_dir,
+                                                                          subprocess_env):
+    common = [f"--policy.path={checkpoint_kinds['gcbc']}", "--env.type=playground", "--env.cameras=[]",
+              "--env.split=val", "--env.episode_length=20", "--eval.batch_size=2", "--policy.device=cpu"]
+    out = tmp_path / "lfp"
+    proc = subprocess.run([str(bin_dir / "lerobot-lfp"), "eval", *common, "--eval.n_episodes=2", "--chains=2",
+                           f"--output_dir={out}", f"--rerun={tmp_path / 'chain.rrd'}"], capture_output=True,
+                          text=True, env=subprocess_env, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    report = json.loads((out / "eval_info.json").read_text())["chains"]
+    assert report["chains"] == 2 and len(report["lengths"]) == 2
+    assert "Average length" in (out / "eval_chains.md").read_text()
+    assert list((out / "videos").rglob("*.mp4")) and (tmp_path / "chain.rrd").stat().st_size > 0
+    stock = tmp_path / "stock"
+    proc = subprocess.run([str(bin_dir / "lerobot-eval"), *common, "--env.task=chain", "--eval.n_episodes=2",
+                           f"--output_dir={stock}"], capture_output=True, text=True, env=subprocess_env, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    overall = json.loads((stock / "eval_info.json").read_text())["overall"]
+    assert overall["n_episodes"] == 2 and "avg_sum_reward" in overall

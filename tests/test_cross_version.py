@@ -1,0 +1,86 @@
+"""Data and checkpoints cross between the two LeRobots: written or trained under 0.4.4 (this venv) and read,
+trained on or evaluated under 0.6.x (the Debian 13 root of `.ci/lerobot-0.6.sh`), and the reverse.
+
+Runs where that root is built: `.ci/run` builds it first and sets LFP_CROSS_VERSION=1, and then a missing root
+fails this test rather than skipping it. Elsewhere (and inside the 0.6 root itself) it is skipped.
+"""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+RUNNER = REPO / ".ci" / "lerobot-0.6.sh"
+WANTED = os.environ.get("LFP_CROSS_VERSION") == "1"
+
+
+def _root_built() -> bool:
+    cache = Path(os.environ.get("LEROBOT06_CACHE", Path.home() / ".cache" / "lerobot_lfp" / "lerobot-0.6"))
+    return (cache / "root" / "usr" / "bin" / "python3.13").exists()
+
+
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(sys.version_info >= (3, 12), reason="runs from the 0.4.4 side (Python 3.11)"),
+    pytest.mark.skipif(not WANTED and not _root_built(), reason="the LeRobot 0.6 root is not built here"),
+]
+
+TRAIN = ["--policy.type=gcbc", "--policy.device=cpu", "--policy.push_to_hub=false", "--steps=20", "--batch_size=4",
+         "--num_workers=0", "--save_freq=20", "--log_freq=10", "--wandb.enable=false", "--dataset.video_backend=pyav"]
+
+
+def _collect(root: str, seed: int) -> list[str]:
+    return ["lerobot-lfp", "collect", "play", "--minutes", "0.5", "--episode-minutes", "0.25", "--seed", str(seed),
+            "--image-size", "32", "--workers", "1", "--no-progress", "--root", root,
+            "--repo-id", "t/xv"]
+
+
+def _train(root: str, out: str) -> list[str]:
+    return ["lerobot-train", "--dataset.repo_id=t/xv", f"--dataset.root={root}", f"--output_dir={out}", *TRAIN]
+
+
+def _eval(checkpoint: str, out: str) -> list[str]:
+    return ["lerobot-eval", f"--policy.path={checkpoint}/checkpoints/last/pretrained_model", "--env.type=playground",
+            "--env.task=open_drawer", "--env.image_size=32", "--env.episode_length=20",
+            "--eval.n_episodes=2", "--eval.batch_size=2", f"--output_dir={out}", "--policy.device=cpu"]
+
+
+def _on_044(cmd: list[str], env: dict, bin_dir: Path) -> None:
+    proc = subprocess.run([str(bin_dir / cmd[0]), *cmd[1:]], cwd=REPO, env=env, capture_output=True, text=True,
+                          timeout=900)
+    assert proc.returncode == 0, f"0.4.4: {' '.join(cmd)}\n{proc.stderr[-3000:]}"
+
+
+def _on_06(cmd: list[str]) -> None:
+    quoted = " ".join(f"'{c}'" for c in cmd)
+    proc = subprocess.run([str(RUNNER), quoted], cwd=REPO, capture_output=True, text=True, timeout=1800)
+    assert proc.returncode == 0, f"0.6: {' '.join(cmd)}\n{proc.stdout[-1500:]}\n{proc.stderr[-3000:]}"
+
+
+def _episodes(out: Path) -> int:
+    info = json.loads((out / "eval_info.json").read_text())
+    return int(info["overall"]["n_episodes"])
+
+
+def test_datasets_and_checkpoints_cross_between_lerobot_044_and_06(bin_dir, subprocess_env):
+    if not RUNNER.exists() or os.geteuid() != 0:
+        pytest.fail("needs .ci/lerobot-0.6.sh and root (debootstrap, chroot, mount)")
+    base = REPO / "outputs" / "cross_version"  # inside the tree: the 0.6 root sees it at /src
+    shutil.rmtree(base, ignore_errors=True)
+    rel = base.relative_to(REPO)
+    try:
+        _on_044(_collect(f"{rel}/play_044", 3), subprocess_env, bin_dir)
+        _on_06(_collect(f"{rel}/play_06", 4))
+        _on_044(_train(f"{rel}/play_06", f"{rel}/gcbc_044_on_06"), subprocess_env, bin_dir)
+        _on_06(_train(f"{rel}/play_044", f"{rel}/gcbc_06_on_044"))
+        _on_06(_eval(f"{rel}/gcbc_044_on_06", f"{rel}/eval_06_of_044"))
+        _on_044(_eval(f"{rel}/gcbc_06_on_044", f"{rel}/eval_044_of_06"), subprocess_env, bin_dir)
+        assert _episodes(base / "eval_06_of_044") == 2
+        assert _episodes(base / "eval_044_of_06") == 2
+    finally:
+        shutil.rmtree(base, ignore_errors=True)
