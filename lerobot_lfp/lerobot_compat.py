@@ -115,7 +115,51 @@ def stop_image_writer(dataset) -> None:
         dataset.writer.stop_image_writer()
 
 
-# ----- lerobot-train's dataset (train.py) ---------------------------------------------------------------------------
+# ----- lerobot-train's arguments and dataset (train.py) ---------------------------------------------------------------
+
+EVAL_FREQ_NAMES = ("eval_freq", "env_eval_freq")  # 0.4.4's name, 0.6's name of the in-training env eval period
+
+
+def eval_freq_field() -> str:
+    """The name of lerobot-train's in-training evaluation period: `eval_freq` in 0.4.4, `env_eval_freq` in 0.6."""
+    import dataclasses
+
+    from lerobot.configs.train import TrainPipelineConfig
+
+    names = {f.name for f in dataclasses.fields(TrainPipelineConfig)}
+    return "env_eval_freq" if "env_eval_freq" in names else "eval_freq"
+
+
+def eval_freq_arg(steps: int) -> str:
+    """`--eval_freq=N` or `--env_eval_freq=N`, whichever the installed lerobot-train takes."""
+    return f"--{eval_freq_field()}={steps}"
+
+
+def translate_train_args(argv: list[str]) -> list[str]:
+    """lerobot-train arguments written for either LeRobot, for the installed one: the eval period's flag, and a
+    `--config_path` JSON that names it the other way (a translated copy in a temp file)."""
+    import json
+    import tempfile
+
+    field = eval_freq_field()
+    other = next(n for n in EVAL_FREQ_NAMES if n != field)
+    out = []
+    for arg in argv:
+        if arg.startswith(f"--{other}="):
+            arg = f"--{field}=" + arg.split("=", 1)[1]
+        elif arg.startswith("--config_path=") and arg.endswith(".json"):
+            from pathlib import Path
+
+            path = Path(arg.split("=", 1)[1])
+            config = json.loads(path.read_text()) if path.is_file() else {}
+            if other in config:
+                config[field] = config.pop(other)
+                tmp = tempfile.NamedTemporaryFile("w", suffix=".json", prefix=f"{path.stem}_", delete=False)
+                with tmp:
+                    json.dump(config, tmp, indent=2)
+                arg = f"--config_path={tmp.name}"
+        out.append(arg)
+    return out
 
 
 def patch_train_dataset(lerobot_train, make_dataset):

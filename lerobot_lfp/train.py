@@ -195,9 +195,10 @@ def main(argv: list[str] | None = None) -> None:
     """Run lerobot-train's main with `argv` (default: this process's arguments after `train`)."""
     from lerobot.scripts import lerobot_train
 
-    from lerobot_lfp.lerobot_compat import patch_train_dataset
+    from lerobot_lfp.lerobot_compat import patch_train_dataset, translate_train_args
 
     opts, args = split_lfp_args(sys.argv[1:] if argv is None else argv)
+    args = translate_train_args(args)  # --eval_freq (0.4.4) or --env_eval_freq (0.6): either works here
     held_out: dict = {}
     state: dict = {}
     original_update = lerobot_train.update_policy

@@ -16,7 +16,6 @@ lerobot_lfp.register()
 from lerobot.configs.policies import PreTrainedConfig  # noqa: E402
 from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
 from lerobot.envs.factory import make_env  # noqa: E402
-from lerobot.envs.utils import add_envs_task  # noqa: E402
 from lerobot.policies.factory import make_policy, make_pre_post_processors  # noqa: E402
 from lerobot.policies.pretrained import PreTrainedPolicy  # noqa: E402
 from lerobot.processor import PolicyProcessorPipeline  # noqa: E402
@@ -36,6 +35,7 @@ from lerobot_lfp.evaluation.runner import (  # noqa: E402
     tasks_for,
 )
 from lerobot_lfp.evaluation.stats import task_report, wilson_interval  # noqa: E402
+from lerobot_lfp.lerobot_compat import add_env_task  # noqa: E402
 from lerobot_lfp.policies.gcbc.configuration_gcbc import GCBCConfig  # noqa: E402
 
 TINY = dict(state_hidden_dims=[32], state_embedding_dim=16, rnn_hidden_dim=32, rnn_layers=1, device="cpu",
@@ -211,7 +211,7 @@ def test_envs_made_by_lerobot_pass_the_task_name_to_policies():
     envs = make_env(PlaygroundEnvConfig(task="all", cameras=[]), n_envs=2)
     vec = envs["playground"][0]
     obs, _ = vec.reset(seed=[3, 4])
-    assert add_envs_task(vec, {"x": obs["agent_pos"]})["task"] == [TASKS[3], TASKS[4]]
+    assert add_env_task(vec, {"x": obs["agent_pos"]})["task"] == [TASKS[3], TASKS[4]]
     vec.close()
 
 

@@ -15,6 +15,7 @@ lerobot_lfp.register()
 from lerobot_lfp.data.collect import collect, demo_specs  # noqa: E402
 from lerobot_lfp.envs.configuration_playground import PlaygroundEnvConfig  # noqa: E402
 from lerobot_lfp.evaluation.runner import evaluate, load_policy  # noqa: E402
+from lerobot_lfp.lerobot_compat import eval_freq_arg  # noqa: E402
 
 TASK = "push_red_button"
 CASES = 6
@@ -29,7 +30,7 @@ def test_small_bc_trained_briefly_clears_a_floor(tmp_path, bin_dir, subprocess_e
     cmd = [str(bin_dir / "lerobot-lfp"), "train", "--policy.type=bc", f"--policy.task={TASK}", "--policy.device=cpu",
            "--policy.push_to_hub=false", "--dataset.repo_id=t/learn",
            f"--dataset.root={root}", "--dataset.video_backend=pyav", f"--output_dir={out}", "--steps=1000",
-           "--batch_size=64", "--save_freq=1000", "--eval_freq=0", "--log_freq=500", "--num_workers=0", "--seed=0",
+           "--batch_size=64", "--save_freq=1000", eval_freq_arg(0), "--log_freq=500", "--num_workers=0", "--seed=0",
            "--wandb.enable=false", "--lfp.holdout=0"]
     env = {**subprocess_env, "OMP_NUM_THREADS": "1"}  # a small GRU: one thread beats two fighting over 2 cores
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=900)

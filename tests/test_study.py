@@ -12,7 +12,8 @@ from lerobot_lfp.envs.tasks import TASKS
 from lerobot_lfp.study.coverage import cells, compare, coverage_curve
 from lerobot_lfp.study.presets import PRESETS, get_preset
 
-FIGURES = ("success_per_task.png", "perturbation.png", "ablation.png", "latent_tsne.png", "coverage.png")
+FIGURES = ("success_per_task.png", "perturbation.png", "ablation.png", "latent_tsne.png", "coverage.png",
+           "chains.png")
 
 
 @pytest.fixture(scope="module")
@@ -50,13 +51,21 @@ def test_smoke_preset_writes_every_artefact(smoke):
                                                  ("grasp_lift", "grasp_upright", "grasp_flat", "put_in_shelf",
                                                   "pull_out_of_shelf", "rotate_left", "rotate_right"))
     assert {t["target"] for t in s["targets"]} >= {"LMP >= 85.5% over the 18 tasks", "play coverage >= 4x the demos'"}
+    assert set(s["chains"]) == {"lmp", "gcbc", "mtbc"}
+    for c in s["chains"].values():
+        assert c["chains"] == 2 and 0 <= c["average_length"] <= 5 and len(c["lengths"]) == 2
+    assert {"LMP's average chain length > 3.0", "LMP's average chain length > GCBC's", "BC >= 70.3%"} <= {
+        t["target"] for t in s["targets"]}
+    assert list((base / "work" / "videos" / "chains_lmp").rglob("*.mp4"))
+    assert (base / "work" / "videos" / "chains_lmp.rrd").stat().st_size > 0
     assert s["versions"]["lerobot"].startswith("0.4")
     for f in FIGURES:
         with Image.open(out / f) as im:
             assert im.size[0] > 300 and im.size[1] > 200, f
     readme = (out / "README.md").read_text()
     for section in ("Success on the 18 tasks", "The paper's recipe at this budget", "Perturbed starts", "Play budget",
-                    "Coverage", "Latent plan space", "Retrying", "Targets", "lerobot-lfp reproduce --preset smoke"):
+                    "Coverage", "Latent plan space", "Retrying", "Chains of five goals", "Targets",
+                    "lerobot-lfp reproduce --preset smoke"):
         assert section in readme, section
     for f in FIGURES:
         assert f"({f})" in readme
@@ -78,6 +87,26 @@ def test_rerunning_a_finished_study_reuses_its_work(smoke, subprocess_env):
     assert "[reproduce] start" not in r.stdout
     after = json.loads((base / "results" / "summary.json").read_text())
     assert after["policies"] == before["policies"] and after["wall_time_s"] >= before["wall_time_s"]
+
+
+def test_report_only_rewrites_the_report_from_finished_jobs(smoke, subprocess_env):
+    base, cmd, _ = smoke
+    out = base / "results"
+    timing = (base / "work" / "timing.json").read_text()
+    (out / "NOTES.md").write_text("## Hand-written findings\n")
+    r = subprocess.run([*cmd, "--report-only"], env=subprocess_env, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "[reproduce] start" not in r.stdout
+    readme = (out / "README.md").read_text()
+    assert "## Hand-written findings" in readme and "--report-only" not in readme
+    assert (base / "work" / "timing.json").read_text() == timing  # rewriting a report is not study time
+    (base / "work" / "markers" / "eval_gcbc.done").rename(base / "work" / "gcbc.done.aside")
+    try:
+        r = subprocess.run([*cmd, "--report-only"], env=subprocess_env, capture_output=True, text=True, timeout=600)
+        assert r.returncode != 0 and "eval_gcbc" in r.stderr
+    finally:
+        (base / "work" / "gcbc.done.aside").rename(base / "work" / "markers" / "eval_gcbc.done")
+    (out / "NOTES.md").unlink()
 
 
 def test_unknown_preset_is_refused():

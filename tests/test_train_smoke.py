@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from lerobot_lfp.data.collect import collect, demo_specs, play_specs
+from lerobot_lfp.lerobot_compat import eval_freq_arg
 
 TINY = ["--policy.rnn_hidden_dim=32", "--policy.rnn_layers=1", "--policy.state_hidden_dims=[32]",
         "--policy.num_mixtures=2", "--policy.device=cpu"]
@@ -43,7 +44,7 @@ def test_lerobot_train_20_steps(kind, datasets, tmp_path, bin_dir, subprocess_en
     extra = []
     if kind == "lmp":  # in-training evaluation on the playground, state only
         extra = ["--env.type=playground", "--env.task=all", "--env.cameras=[]", "--env.episode_length=10",
-                 "--eval_freq=20", "--eval.n_episodes=1", "--eval.batch_size=1"]
+                 eval_freq_arg(20), "--eval.n_episodes=1", "--eval.batch_size=1"]
     out = tmp_path / "run"
     proc = subprocess.run(_train_cmd(bin_dir, kind, root, repo, out, 20, *extra), capture_output=True, text=True,
                           env=subprocess_env, timeout=600)

@@ -13,6 +13,9 @@ def add_parser(sub) -> None:
     r.add_argument("--out", type=Path, default=None, help="where the results go (default: results/<preset>)")
     r.add_argument("--work", type=Path, default=None,
                    help="datasets, checkpoints, logs (default: outputs/reproduce/<preset>); rerun to continue")
+    r.add_argument("--report-only", action="store_true",
+                   help="run nothing: rewrite the report (and its analysis) from the jobs already done, e.g. after "
+                        "editing NOTES.md; jobs not done are left out where the report allows it (chains)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -22,7 +25,8 @@ def run(args: argparse.Namespace) -> int:
     preset = get_preset(args.preset)
     out = args.out or Path("results") / preset.name
     work = args.work or Path("outputs/reproduce") / preset.name
-    summary = Study(preset, work, out).run("lerobot-lfp " + " ".join(sys.argv[1:]))
+    command = "lerobot-lfp " + " ".join(a for a in sys.argv[1:] if a != "--report-only")
+    summary = Study(preset, work, out).run(command, report_only=args.report_only)
     print(f"wrote {out / 'README.md'} and {out / 'summary.json'} "
           f"({summary['wall_time_s'] / 60:.1f} min of wall time)")
     return 0

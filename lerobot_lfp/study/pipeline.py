@@ -2,7 +2,8 @@
 
 Collect play, expert demos and random exploration; train lmp and gcbc on play, one bc per task and one
 mtbc on the demos, and lmp on smaller play budgets; pick each policy's checkpoint on validation cases;
-evaluate on the seeded test cases (and with perturbed starts); then coverage, the latent map and the report.
+evaluate on the seeded test cases (and with perturbed starts) and on chains of five goals; then coverage, the latent
+map and the report.
 Every step is a subprocess with a log under `<work>/logs` and a marker under `<work>/markers`: rerunning the
 command continues an interrupted study.
 """
@@ -66,6 +67,7 @@ class Study:
         evals += [self._eval_job(f"{t}_paper", [f"{t}_paper"]) for t in p.paper_recipe_policies]
         evals += [self._eval_job("bc", [f"bc_{t}" for t in TASKS])]
         evals += [self._eval_job("ablation", ["lmp", *[f"lmp_{m:g}min" for m in p.ablation_minutes]])]
+        evals += [self._chain_job(name) for name in p.chain_policies]
         # Longest first within each stage keeps both lanes busy to the end.
         order = ["train_lmp", "train_gcbc", *[f"train_{t}_paper" for t in p.paper_recipe_policies],
                  *[f"train_lmp_{m:g}min" for m in p.ablation_minutes], "train_mtbc"]
@@ -142,26 +144,55 @@ class Study:
 
         return Job(f"eval_{name}", command, deps=[f"train_{r}" for r in runs])
 
+    def _chain_job(self, name: str) -> Job:
+        """Chains of five goals for `name`, with the checkpoint its eval job chose on validation."""
+        p = self.p
+        spec_path, out = self.work / "eval" / f"chains_{name}.spec.json", self.eval_out(f"chains_{name}")
+
+        def command() -> list[str]:
+            spec = {"name": name, "eval_json": str(self.eval_out(name)), "chains": p.test_chains, "seed": 0,
+                    "env": {"cameras": list(p.cameras), "image_size": p.image_size,
+                            "episode_length": p.episode_length},
+                    "batch_size": p.eval_batch_size, "threads": p.threads_per_lane,
+                    "videos_dir": str(self.work / "videos" / f"chains_{name}"),
+                    "rerun": str(self.work / "videos" / f"chains_{name}.rrd") if name == "lmp" else None}
+            spec_path.parent.mkdir(parents=True, exist_ok=True)
+            spec_path.write_text(json.dumps(spec, indent=2))
+            return [PY, "-m", "lerobot_lfp.study.chain_job", str(spec_path), str(out)]
+
+        return Job(f"chains_{name}", command, deps=[f"eval_{name}"])
+
     # ----- the whole run -------------------------------------------------------------------------
-    def run(self, command: str) -> dict:
+    def run(self, command: str, report_only: bool = False) -> dict:
+        """Run every job not done yet, then the analysis and the report (`report_only`: only those two)."""
         self.work.mkdir(parents=True, exist_ok=True)
         timing_path = self.work / "timing.json"
         timing = json.loads(timing_path.read_text()) if timing_path.exists() else {"sessions": []}
         t0 = time.time()
         env = {"OMP_NUM_THREADS": str(self.p.threads_per_lane), "MKL_NUM_THREADS": str(self.p.threads_per_lane),
                "HF_HUB_OFFLINE": "1", "TQDM_DISABLE": "1", "PYTHONUNBUFFERED": "1"}
+        optional = {f"chains_{n}" for n in self.p.chain_policies}  # the report goes without them
+        if report_only:
+            missing = [j.name for j in self.jobs() if j.name not in optional
+                       and not (self.work / "markers" / f"{j.name}.done").exists()]
+            if missing:
+                raise FileNotFoundError(f"--report-only: these jobs of {self.work} are not done: {missing}")
         try:
-            run_jobs(self.jobs(), self.work, self.p.lanes, env, log=lambda m: print(f"[reproduce] {m}", flush=True))
+            if not report_only:
+                run_jobs(self.jobs(), self.work, self.p.lanes, env,
+                         log=lambda m: print(f"[reproduce] {m}", flush=True))
             from lerobot_lfp.study.analysis import analyse
 
             analysis = analyse(self)
         finally:
-            timing["sessions"].append({"started": t0, "seconds": time.time() - t0})
-            timing_path.write_text(json.dumps(timing, indent=2))
+            if not report_only:  # the wall time is the study's own; a rewritten report adds nothing to it
+                timing["sessions"].append({"started": t0, "seconds": time.time() - t0})
+                timing_path.write_text(json.dumps(timing, indent=2))
         wall = sum(s["seconds"] for s in timing["sessions"])
         from lerobot_lfp.study.report import write_report
 
         names = ["lmp", "gcbc", "mtbc", "bc", "ablation", *[f"{t}_paper" for t in self.p.paper_recipe_policies]]
+        names += [n for n in sorted(optional) if self.eval_out(n).exists()]
         evals = {n: json.loads(self.eval_out(n).read_text()) for n in names}
         return write_report(self, evals, analysis, wall, command)
 

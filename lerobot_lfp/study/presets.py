@@ -63,6 +63,8 @@ class Preset:
     threads_per_lane: int = 1
     policy_overrides: dict[str, list[str]] = field(default_factory=dict)
     paper_recipe_policies: tuple[str, ...] = ("lmp", "gcbc")  # also trained as <type>_paper with PAPER_RECIPE
+    chain_policies: tuple[str, ...] = ("lmp", "gcbc", "mtbc")  # evaluated on chains of five goals (CALVIN's)
+    test_chains: int = 100
     seed: int = 1000
 
     def to_dict(self) -> dict:
@@ -74,7 +76,7 @@ PRESETS = {
         name="smoke", play_minutes=2, episode_minutes=1, demos_per_task=1, random_minutes=1,
         steps={"lmp": 20, "gcbc": 20, "mtbc": 20, "bc": 10}, save_every={"lmp": 10, "gcbc": 10, "mtbc": 20, "bc": 10},
         ablation_minutes=(1,), ablation_steps=10, val_episodes_per_task=1, test_episodes_per_task=1,
-        perturbations=(0.0, 0.4), perturbed_episodes_per_task=1, episode_length=40, batch_size=8,
+        perturbations=(0.0, 0.4), perturbed_episodes_per_task=1, episode_length=40, batch_size=8, test_chains=2,
         eval_batch_size=1, tsne_windows=64, tsne_demos_per_task=1,
         policy_overrides={t: ["--policy.rnn_hidden_dim=32", "--policy.state_hidden_dims=[32]"]
                           for t in ("lmp", "gcbc", "bc", "mtbc")},

@@ -80,6 +80,7 @@ def summarize(evals: dict, analysis: dict, study, wall: float, command: str) -> 
         "demo_reset_seconds": analysis["coverage"]["curves"].get("demos_with_resets", {}).get("reset_seconds"),
         "latents_skipped": analysis["latents"].get("skipped"),
         "paper": PAPER,
+        "chains": {n.removeprefix("chains_"): evals[n]["chains"] for n in evals if n.startswith("chains_")},
     }
     summary["targets"] = targets(summary)
     return summary
@@ -91,8 +92,14 @@ def targets(s: dict) -> list[dict]:
     lmp04 = pol["lmp"]["perturbation"].get(f"{0.4:.2f}")
     ratio = (s["coverage"].get("play_vs") or {}).get("demos")
     small = s["ablation"]["play_minutes"].get("30")
+    worst = min(pol["lmp"]["per_task"].values())
+    chains = s.get("chains") or {}
     out = [
         {"target": "LMP >= 85.5% over the 18 tasks", "value": lmp, "met": lmp >= 0.855},
+        {"target": "GCBC >= 77.9%", "value": pol["gcbc"]["average"], "met": pol["gcbc"]["average"] >= 0.779},
+        {"target": "BC >= 70.3%", "value": pol["bc"]["average"], "met": pol["bc"]["average"] >= 0.703},
+        {"target": "MTBC >= 66.2%", "value": pol["mtbc"]["average"], "met": pol["mtbc"]["average"] >= 0.662},
+        {"target": "every task above 50% for LMP (its worst task)", "value": worst, "met": worst > 0.5},
         {"target": "LMP ahead of GCBC, BC and MTBC", "value": lmp,
          "met": all(lmp > pol[n]["average"] for n in ("gcbc", "bc", "mtbc"))},
         {"target": "LMP >= 78.8% with a 0.4 m perturbation", "value": lmp04,
@@ -101,10 +108,16 @@ def targets(s: dict) -> list[dict]:
         {"target": "play coverage >= 4x the demos' (demo resets charged)",
          "value": (s["coverage"].get("play_vs") or {}).get("demos_with_resets"),
          "met": ((s["coverage"].get("play_vs") or {}).get("demos_with_resets") or 0) >= 4},
-        {"target": "(ambition) LMP >= 90%", "value": lmp, "met": lmp >= 0.90},
-        {"target": "(ambition) LMP on 30 min of play >= BC", "value": None if small is None else small["average"],
+        {"target": "LMP on 30 min of play >= BC", "value": None if small is None else small["average"],
          "met": small is not None and small["average"] >= pol["bc"]["average"]},
+        {"target": "(ambition) LMP >= 90%", "value": lmp, "met": lmp >= 0.90},
     ]
+    if "lmp" in chains:
+        length = chains["lmp"]["average_length"]
+        out += [{"target": "LMP's average chain length > 3.0", "value": length, "met": length > 3.0}]
+        if "gcbc" in chains:
+            out += [{"target": "LMP's average chain length > GCBC's", "value": length,
+                     "met": length > chains["gcbc"]["average_length"]}]
     return out
 
 
@@ -145,6 +158,13 @@ def figures(out: Path, s: dict, analysis: dict) -> dict[str, str]:
     curves = analysis["coverage"]["curves"]
     plots.lines(out / files["coverage"], {k: (c["minutes"], c["cells"]) for k, c in curves.items()},
                 "minutes of collection", "distinct interaction cells", "Coverage of the interaction space")
+    chains = s.get("chains") or {}
+    if chains:
+        files["chains"] = "chains.png"
+        plots.lines(out / files["chains"],
+                    {n: (list(range(1, 6)), [100 * c["at_least"][str(k)]["share"] for k in range(1, 6)])
+                     for n, c in chains.items()},
+                    "tasks done in a row (chain position)", "chains (%)", "Chains of five goals (CALVIN's protocol)")
     lat = analysis["latents"]
     if "xy" in lat:
         plots.latent_scatter(out / files["latents"], lat["xy"], lat["labels"])
@@ -230,6 +250,27 @@ def markdown(s: dict, files: dict[str, str]) -> str:
         L += ["", f"With each demo charged the {reset_s:.1f} s the scripted expert needs to reset a random scene "
               "(one block pick-and-place, one door and one drawer move, 1.5 button presses; "
               "`study.coverage.demo_reset_seconds`): play / demos **" + f"{with_resets:.2f}x**."]
+    chains = s.get("chains") or {}
+    if chains:
+        n_chains = next(iter(chains.values()))["chains"]
+        L += ["", "## Chains of five goals (CALVIN's protocol)", "", f"![chains]({files['chains']})", "",
+              f"{n_chains} seeded test chains (`envs/chains.py`): five different tasks whose preconditions hold in "
+              "turn, each goal the scripted expert's state after that subtask, the next goal given once the current "
+              f"oracle fires, at most {p['episode_length']} steps per subtask. Average length: the mean number of "
+              "tasks done in a row (95% t-interval).", "",
+              "| policy | average length | >= 1 | >= 2 | >= 3 | >= 4 | 5 |", "|---|---|---|---|---|---|---|"]
+        for n, c in chains.items():
+            lo, hi = c["average_length_ci95"]
+            L.append(f"| {n} | **{c['average_length']:.2f}** ({lo:.2f}-{hi:.2f}) | "
+                     + " | ".join(_pct(c["at_least"][str(k)]["share"]) for k in range(1, 6)) + " |")
+        L += ["", "Success per task where it came up inside a chain (done / attempted):", "",
+              "| task | " + " | ".join(chains) + " |", "|---|" + "---|" * len(chains)]
+        for t in TASKS:
+            cells = []
+            for c in chains.values():
+                r = c["per_task"].get(t)
+                cells.append("-" if r is None else f"{r['done']} / {r['attempted']}")
+            L.append(f"| {t} | " + " | ".join(cells) + " |")
     L += ["", "## Latent plan space (Fig. 4)", ""]
     if "latents" in files:
         L += [f"![t-SNE]({files['latents']})", "", "Plan-recognition means of random play windows (grey) and of "
@@ -245,7 +286,14 @@ def markdown(s: dict, files: dict[str, str]) -> str:
     L += ["", "## Targets", "", "| target | measured | met |", "|---|---|---|"]
     for t in s["targets"]:
         v = t["value"]
-        shown = "n/a" if v is None else (f"{v:.2f}x" if "coverage" in t["target"] else _pct(v))
+        if v is None:
+            shown = "n/a"
+        elif "coverage" in t["target"]:
+            shown = f"{v:.2f}x"
+        elif "length" in t["target"]:
+            shown = f"{v:.2f}"
+        else:
+            shown = _pct(v)
         L.append(f"| {t['target']} | {shown} | {'yes' if t['met'] else '**no**'} |")
     L.append("")
     return "\n".join(L)

@@ -93,6 +93,9 @@ class LfpConfig(PreTrainedConfig):
     optimizer_weight_decay: float = 0.0
     optimizer_grad_clip_norm: float = 10.0
     push_to_hub: bool = False  # LeRobot's default True would force --policy.repo_id on every run
+    # LeRobot 0.6's PreTrainedConfig has this field and writes it into every config.json; declared here (a no-op on
+    # 0.6) so that 0.4.4 loads a checkpoint saved by 0.6 (tests/test_cross_version.py).
+    pretrained_revision: str | None = None
 
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {

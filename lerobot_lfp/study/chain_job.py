@@ -1,0 +1,64 @@
+"""One chain evaluation of the study, in its own process: the checkpoint its single-task evaluation chose on
+validation cases, on the seeded test chains (CALVIN's protocol, `evaluation.chains`).
+
+    python -m lerobot_lfp.study.chain_job SPEC.json OUT.json
+
+SPEC: {"name", "eval_json" (that policy's eval_job output: its chosen checkpoint), "env": {PlaygroundEnvConfig
+fields}, "chains", "batch_size", "seed", "threads", "videos_dir", "rerun"}.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+
+def run(spec: dict) -> dict:
+    from lerobot_lfp.envs.configuration_playground import PlaygroundEnvConfig
+    from lerobot_lfp.evaluation.chains import evaluate_chains
+    from lerobot_lfp.evaluation.runner import load_policy
+
+    t0 = time.time()
+    checkpoint = json.loads(Path(spec["eval_json"]).read_text())[0]["checkpoint"]
+    env_cfg = PlaygroundEnvConfig(task="chain", split="test", **spec["env"])
+    rec = recorder = None
+    if spec.get("rerun"):
+        from lerobot_lfp.viz.rerun_sinks import close_recording, open_recording
+        from lerobot_lfp.viz.rollout_recorder import RolloutRecorder
+
+        rec = open_recording(f"lerobot_lfp_chains_{spec['name']}", save=spec["rerun"])
+        recorder = RolloutRecorder(rec)
+    try:
+        videos = Path(spec["videos_dir"]) if spec.get("videos_dir") else None
+        r = evaluate_chains(load_policy(checkpoint), env_cfg, spec["chains"], seed=spec["seed"],
+                            batch_size=spec["batch_size"], videos_dir=videos, videos=1 if videos else 0,
+                            recorder=recorder)
+    finally:
+        if rec is not None:
+            close_recording(rec)
+    report = r["chains"]
+    print(f"[{spec['name']}] {report['chains']} test chains: average length {report['average_length']:.2f}",
+          flush=True)
+    return {"name": spec["name"], "checkpoint": checkpoint, "chains": report, "eval_s": time.time() - t0}
+
+
+def main(argv: list[str] | None = None) -> int:
+    import torch
+
+    args = sys.argv[1:] if argv is None else argv
+    if len(args) != 2:
+        print(__doc__, file=sys.stderr)
+        return 2
+    spec = json.loads(Path(args[0]).read_text())
+    torch.set_num_threads(int(spec.get("threads", 1)))
+    result = run(spec)
+    tmp = Path(args[1]).with_suffix(".tmp")
+    tmp.write_text(json.dumps(result, indent=2) + "\n")
+    tmp.replace(args[1])  # the job's marker: present only when complete
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
