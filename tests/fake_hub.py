@@ -5,7 +5,8 @@ resolve/download files (HEAD + GET with X-Repo-Commit, ETag / X-Linked-Etag, Con
 Responses follow the real Hub's shapes (read from huggingface_hub's hf_api.py, _commit_api.py, lfs.py,
 file_download.py and utils/_http.py): errors carry `X-Error-Code` (RepoNotFound, RevisionNotFound,
 EntryNotFound) so huggingface_hub raises its own typed errors; writes need `Authorization: Bearer <token>`.
-Not implemented: Xet storage (repo info says `xetEnabled: false`, so clients use LFS), multipart LFS, pull
+Not implemented: Xet storage (repo info says `xetEnabled: false`, so huggingface-hub 0.35 uses LFS; 1.x needs
+HF_HUB_DISABLE_XET=1, which the Hub tests set), multipart LFS, pull
 requests, branches other than main, deletes of files, spaces.
 
 Tests can make one request stall (`stall_next`) to kill a client mid-transfer, and read `requests` (a log).

@@ -1,4 +1,5 @@
-"""Every JSON in configs/ is a valid lerobot-train config for our policy and env types."""
+"""Every JSON in configs/ is a valid lerobot-train config for our policy and env types (on 0.6 through
+`lerobot-lfp train`, which renames `eval_freq`)."""
 
 from pathlib import Path
 
@@ -21,7 +22,12 @@ def test_there_are_state_and_pixel_configs():
 def test_config_parses(path):
     from lerobot.configs.train import TrainPipelineConfig
 
-    cfg = draccus.parse(TrainPipelineConfig, config_path=path, args=[])
+    from lerobot_lfp.lerobot_compat import translate_train_args
+
+    # As `lerobot-lfp train --config_path=...` reads it: the files name the eval period as 0.4.4 does (eval_freq),
+    # and the seam renames it for 0.6 (env_eval_freq).
+    translated = translate_train_args([f"--config_path={path}"])[0].split("=", 1)[1]
+    cfg = draccus.parse(TrainPipelineConfig, config_path=translated, args=[])
     assert cfg.policy.type == path.stem.split("_")[0]
     assert cfg.env.type == "playground"
     assert cfg.dataset.video_backend == "pyav"

@@ -58,8 +58,10 @@ def hub():
 
 def _env(hub, home: Path, token: str | None = "fake") -> dict:
     env = dict(os.environ)
+    # HF_HUB_DISABLE_XET: huggingface-hub 1.x uploads through Xet whenever hf_xet is installed (as lerobot 0.6
+    # brings it), whatever the repo says; the fake Hub speaks LFS only (0.35 asks the repo and uses LFS there).
     env.update(HF_ENDPOINT=hub.endpoint, HF_HUB_OFFLINE="0", HF_HOME=str(home), HF_HUB_DISABLE_PROGRESS_BARS="1",
-               HF_LEROBOT_HOME=str(home / "lerobot"), MUJOCO_GL="egl")
+               HF_LEROBOT_HOME=str(home / "lerobot"), MUJOCO_GL="egl", HF_HUB_DISABLE_XET="1")
     env.pop("HF_TOKEN", None)
     if token:
         env["HF_TOKEN"] = token
@@ -131,8 +133,10 @@ def test_lerobot_train_reads_a_pushed_dataset(data, hub, tmp_path, bin_dir):
           "--wandb.enable=false", "--policy.rnn_hidden_dim=16", "--policy.rnn_layers=1",
           "--policy.state_hidden_dims=[16]", "--policy.num_mixtures=2", "--policy.device=cpu"], env)
     assert (out / "checkpoints" / "last" / "pretrained_model" / "model.safetensors").is_file()
-    downloaded = tmp_path / "home" / "lerobot" / "user" / "train_play"
-    assert _tree(downloaded)["meta/info.json"] == (data / "play" / "meta" / "info.json").read_bytes()
+    # 0.4.4 downloads into $HF_LEROBOT_HOME/user/train_play, 0.6 into a revision-keyed snapshot under .../hub.
+    original = (data / "play" / "meta" / "info.json").read_bytes()
+    downloaded = [p for p in (tmp_path / "home" / "lerobot").rglob("info.json") if p.parent.name == "meta"]
+    assert downloaded and all(p.read_bytes() == original for p in downloaded), downloaded
 
 
 def test_policy_round_trip_card_and_lerobot_eval(data, hub, tmp_path, bin_dir):
