@@ -60,3 +60,19 @@ def image_root(tmp_path_factory, bin_dir, subprocess_env) -> Path:
     collect_play(bin_dir, subprocess_env, root, "--minutes", "0.2", "--episode-minutes", "0.1", "--seed", "2",
                  "--repo-id", "test/img", "--image-size", "32")
     return root
+
+
+def save_untrained_policy(kind: str, dataset_root: Path, repo_id: str, out: Path, **fields) -> Path:
+    """A `pretrained_model` folder with random weights and the dataset's processors: what tests evaluate, record or
+    replay without training first. `fields`: the policy config's."""
+    from lerobot.configs.policies import PreTrainedConfig
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from lerobot.policies.factory import make_policy, make_pre_post_processors
+
+    ds = LeRobotDataset(repo_id, root=dataset_root)
+    cfg = PreTrainedConfig.get_choice_class(kind)(**fields)
+    policy = make_policy(cfg, ds_meta=ds.meta)
+    pre, post = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
+    for thing in (policy, pre, post):
+        thing.save_pretrained(out)
+    return out

@@ -7,6 +7,7 @@ import subprocess
 import numpy as np
 import pytest
 import torch
+from conftest import save_untrained_policy
 from test_evaluation import ReplayPolicy, _identity_loaded
 
 from lerobot_lfp.envs.chains import CHAIN_LENGTH, chain_case, chain_seed
@@ -135,24 +136,11 @@ def test_a_new_goal_gives_that_row_a_new_chunk_at_once_and_lmp_a_new_plan(checkp
 @pytest.fixture(scope="module")
 def checkpoint_kinds(play_root, tmp_path_factory):
     """Untrained gcbc and lmp checkpoints (random weights + processors) on state-only play."""
-    from lerobot.configs.policies import PreTrainedConfig
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-    from lerobot.policies.factory import make_policy, make_pre_post_processors
-
     base = tmp_path_factory.mktemp("chain_ckpt")
     torch.manual_seed(0)
-    ds = LeRobotDataset("t/play", root=play_root)
-    out = {}
-    for kind in ("gcbc", "lmp"):
-        cfg = PreTrainedConfig.get_choice_class(kind)(device="cpu", image_keys=[], policy_mlp_dims=(32, 32),
-                                                      state_hidden_dims=(32,))
-        policy = make_policy(cfg, ds_meta=ds.meta)
-        pre, post = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
-        for thing in (policy, pre, post):
-            thing.save_pretrained(base / kind)
-        out[kind] = base / kind
-    return out
-
+    return {kind: save_untrained_policy(kind, play_root, "t/play", base / kind, device="cpu", image_keys=[],
+                                        policy_mlp_dims=(32, 32), state_hidden_dims=(32,))
+            for kind in ("gcbc", "lmp")}
 
 def test_lerobot_lfp_eval_chains_and_stock_lerobot_eval_on_the_chain_env(checkpoint_kinds, tmp_path, bin_dir,
                                                                           subprocess_env):

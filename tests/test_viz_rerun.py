@@ -15,9 +15,8 @@ import lerobot_lfp
 
 lerobot_lfp.register()
 
-from lerobot.configs.policies import PreTrainedConfig  # noqa: E402
+from conftest import save_untrained_policy  # noqa: E402
 from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
-from lerobot.policies.factory import make_policy, make_pre_post_processors  # noqa: E402
 
 from lerobot_lfp.cli import main as cli_main  # noqa: E402
 from lerobot_lfp.data.collect import collect, play_specs  # noqa: E402
@@ -42,16 +41,8 @@ def checkpoints(play_root, tmp_path_factory):
     """Untrained lmp checkpoints (random weights + processors), state-only and with the static camera."""
     base = tmp_path_factory.mktemp("ckpt")
     torch.manual_seed(0)
-    ds = LeRobotDataset("t/play", root=play_root)
-    out = {}
-    for name, keys in (("state", []), ("pixels", None)):
-        cfg = PreTrainedConfig.get_choice_class("lmp")(**TINY, image_keys=keys)
-        policy = make_policy(cfg, ds_meta=ds.meta)
-        pre, post = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
-        for thing in (policy, pre, post):
-            thing.save_pretrained(base / name)
-        out[name] = base / name
-    return out
+    return {name: save_untrained_policy("lmp", play_root, "t/play", base / name, **TINY, image_keys=keys)
+            for name, keys in (("state", []), ("pixels", None))}
 
 
 def _rows(recording, index: str, entity: str) -> int:

@@ -56,20 +56,12 @@ def run(cfg, rerun_path: str | None = None, chains: int | None = None) -> dict:
     tasks = tasks_for(loaded.config, cfg.env.task or "all")
     out = Path(cfg.output_dir)
     out.mkdir(parents=True, exist_ok=True)
-    rec = recorder = None
-    if rerun_path:
-        from lerobot_lfp.viz.rerun_sinks import close_recording, open_recording
-        from lerobot_lfp.viz.rollout_recorder import RolloutRecorder
+    from lerobot_lfp.viz.rollout_recorder import recording_to
 
-        rec = open_recording("lerobot_lfp_eval", save=rerun_path)
-        recorder = RolloutRecorder(rec)
-    try:
+    with recording_to(rerun_path, "lerobot_lfp_eval") as recorder:
         result = evaluate(loaded, cfg.env, tasks, cfg.eval.n_episodes, seed=cfg.seed or 0,
                           batch_size=cfg.eval.batch_size, videos_dir=out / "videos",
                           videos_per_task=VIDEOS_PER_TASK, progress=True, recorder=recorder)
-    finally:
-        if rec is not None:
-            close_recording(rec)
     (out / "eval_info.json").write_text(json.dumps(result, indent=2) + "\n")
     title = (f"{loaded.config.type} on {cfg.env.split} cases, perturbation {cfg.env.perturbation} m "
              f"(seeds {cfg.seed}..{(cfg.seed or 0) + cfg.eval.n_episodes - 1} per task)")
@@ -89,19 +81,11 @@ def _run_chains(cfg, loaded, chains: int, rerun_path: str | None) -> dict:
     cfg.env.task = CHAIN_TASK
     out = Path(cfg.output_dir)
     out.mkdir(parents=True, exist_ok=True)
-    rec = recorder = None
-    if rerun_path:
-        from lerobot_lfp.viz.rerun_sinks import close_recording, open_recording
-        from lerobot_lfp.viz.rollout_recorder import RolloutRecorder
+    from lerobot_lfp.viz.rollout_recorder import recording_to
 
-        rec = open_recording("lerobot_lfp_eval_chains", save=rerun_path)
-        recorder = RolloutRecorder(rec)
-    try:
+    with recording_to(rerun_path, "lerobot_lfp_eval_chains") as recorder:
         result = evaluate_chains(loaded, cfg.env, chains, seed=cfg.seed or 0, batch_size=cfg.eval.batch_size,
                                  videos_dir=out / "videos", videos=1, recorder=recorder, progress=True)
-    finally:
-        if rec is not None:
-            close_recording(rec)
     (out / "eval_info.json").write_text(json.dumps(result, indent=2) + "\n")
     title = (f"{loaded.config.type} on {chains} {cfg.env.split} chains (seeds {cfg.seed or 0}.."
              f"{(cfg.seed or 0) + chains - 1}, at most {cfg.env.episode_length} steps per subtask)")

@@ -23,21 +23,13 @@ def run(spec: dict) -> dict:
     t0 = time.time()
     checkpoint = json.loads(Path(spec["eval_json"]).read_text())[0]["checkpoint"]
     env_cfg = PlaygroundEnvConfig(task="chain", split="test", **spec["env"])
-    rec = recorder = None
-    if spec.get("rerun"):
-        from lerobot_lfp.viz.rerun_sinks import close_recording, open_recording
-        from lerobot_lfp.viz.rollout_recorder import RolloutRecorder
+    from lerobot_lfp.viz.rollout_recorder import recording_to
 
-        rec = open_recording(f"lerobot_lfp_chains_{spec['name']}", save=spec["rerun"])
-        recorder = RolloutRecorder(rec)
-    try:
-        videos = Path(spec["videos_dir"]) if spec.get("videos_dir") else None
+    videos = Path(spec["videos_dir"]) if spec.get("videos_dir") else None
+    with recording_to(spec.get("rerun"), f"lerobot_lfp_chains_{spec['name']}") as recorder:
         r = evaluate_chains(load_policy(checkpoint), env_cfg, spec["chains"], seed=spec["seed"],
                             batch_size=spec["batch_size"], videos_dir=videos, videos=1 if videos else 0,
                             recorder=recorder)
-    finally:
-        if rec is not None:
-            close_recording(rec)
     report = r["chains"]
     print(f"[{spec['name']}] {report['chains']} test chains: average length {report['average_length']:.2f}",
           flush=True)
@@ -45,19 +37,9 @@ def run(spec: dict) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import torch
+    from lerobot_lfp.study.eval_job import run_job_main
 
-    args = sys.argv[1:] if argv is None else argv
-    if len(args) != 2:
-        print(__doc__, file=sys.stderr)
-        return 2
-    spec = json.loads(Path(args[0]).read_text())
-    torch.set_num_threads(int(spec.get("threads", 1)))
-    result = run(spec)
-    tmp = Path(args[1]).with_suffix(".tmp")
-    tmp.write_text(json.dumps(result, indent=2) + "\n")
-    tmp.replace(args[1])  # the job's marker: present only when complete
-    return 0
+    return run_job_main(argv, __doc__, lambda specs: run(specs[0]))
 
 
 if __name__ == "__main__":

@@ -62,21 +62,27 @@ def run(spec: dict) -> dict:
     return out
 
 
-def main(argv: list[str] | None = None) -> int:
+def run_job_main(argv: list[str] | None, usage: str, run_specs) -> int:
+    """`python -m <job> SPECS.json OUT.json`: run_specs(list of specs) -> result, written atomically to OUT.json,
+    which is the job's marker (present only when complete)."""
     import torch
 
     args = sys.argv[1:] if argv is None else argv
     if len(args) != 2:
-        print(__doc__, file=sys.stderr)
+        print(usage, file=sys.stderr)
         return 2
     specs = json.loads(Path(args[0]).read_text())
     specs = specs if isinstance(specs, list) else [specs]
     torch.set_num_threads(int(specs[0].get("threads", 1)))
-    result = [run(spec) for spec in specs]
+    result = run_specs(specs)
     tmp = Path(args[1]).with_suffix(".tmp")
     tmp.write_text(json.dumps(result, indent=2) + "\n")
-    tmp.replace(args[1])  # the job's marker: present only when complete
+    tmp.replace(args[1])
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    return run_job_main(argv, __doc__, lambda specs: [run(spec) for spec in specs])
 
 
 if __name__ == "__main__":

@@ -17,6 +17,8 @@ relative to the episode's start (all 18 are checked, as `tasks.achieved_tasks` d
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
@@ -159,3 +161,18 @@ class RolloutRecorder:
         pixels = observation.get("pixels", {})
         log_images(self.rec, "camera", {k: v for k, v in pixels.items() if not k.startswith("goal_")})
         self.poses.log(self.rec, state)
+
+
+@contextlib.contextmanager
+def recording_to(path: str | None, application: str) -> Iterator[RolloutRecorder | None]:
+    """A recorder saving into the .rrd file `path`, closed (flushed) at the end; None without a path."""
+    if not path:
+        yield None
+        return
+    from lerobot_lfp.viz.rerun_sinks import close_recording, open_recording
+
+    rec = open_recording(application, save=path)
+    try:
+        yield RolloutRecorder(rec)
+    finally:
+        close_recording(rec)
