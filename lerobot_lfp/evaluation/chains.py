@@ -9,7 +9,6 @@ where it came up inside a chain (attempted: reached in the chain; done: finished
 
 from __future__ import annotations
 
-import sys
 import time
 from pathlib import Path
 
@@ -82,15 +81,17 @@ def evaluate_chains(loaded, env_cfg, n_chains: int, *, seed: int = 0, batch_size
     `env_cfg.episode_length` is the step limit per subtask. Returns LeRobot's eval_info fields for the one "chain"
     task plus "chains" (`chain_report`).
     """
-    from unittest import mock
 
-    import torch
     from lerobot.envs.factory import make_env_pre_post_processors
-    from lerobot.scripts import lerobot_eval
     from lerobot.utils.random_utils import set_seed
 
     from lerobot_lfp.envs.chains import chain_case
-    from lerobot_lfp.evaluation.runner import SINGLE_TASK_TYPES, check_env_matches_policy, make_task_env
+    from lerobot_lfp.evaluation.runner import (
+        SINGLE_TASK_TYPES,
+        check_env_matches_policy,
+        make_task_env,
+        run_eval_policy,
+    )
 
     if n_chains < 1:
         raise ValueError(f"the number of chains must be >= 1, got {n_chains}")
@@ -105,10 +106,7 @@ def evaluate_chains(loaded, env_cfg, n_chains: int, *, seed: int = 0, batch_size
     start = time.time()
     env = make_task_env(env_cfg, CHAIN_TASK, min(batch_size, n_chains), None, recorder, loaded.policy)
     try:
-        with torch.no_grad(), mock.patch.object(lerobot_eval, "inside_slurm", lambda: not sys.stderr.isatty()):
-            info = lerobot_eval.eval_policy(env, loaded.policy, env_pre, env_post, loaded.preprocessor,
-                                            loaded.postprocessor, n_episodes=n_chains, max_episodes_rendered=videos,
-                                            videos_dir=videos_dir, start_seed=seed)
+        info = run_eval_policy(loaded, env, env_pre, env_post, n_chains, seed, videos, videos_dir)
     finally:
         env.close()
     episodes = info["per_episode"]

@@ -149,6 +149,21 @@ def check_env_matches_policy(policy_cfg, env_cfg) -> None:
                          f"pass --env.image_size={size}")
 
 
+def run_eval_policy(loaded: LoadedPolicy, env, env_pre, env_post, n_episodes: int, seed: int, videos: int = 0,
+                    videos_dir: Path | None = None) -> dict:
+    """LeRobot's own `eval_policy` on a vector env: the one rollout loop of the package (tasks and chains)."""
+    from unittest import mock
+
+    import torch
+    from lerobot.scripts import lerobot_eval
+
+    # lerobot-eval hides its per-step bars only under slurm; without a terminal they would fill the log.
+    with torch.no_grad(), mock.patch.object(lerobot_eval, "inside_slurm", lambda: not sys.stderr.isatty()):
+        return lerobot_eval.eval_policy(env, loaded.policy, env_pre, env_post, loaded.preprocessor,
+                                        loaded.postprocessor, n_episodes=n_episodes, max_episodes_rendered=videos,
+                                        videos_dir=videos_dir, start_seed=seed)
+
+
 def evaluate(loaded: LoadedPolicy, env_cfg, tasks: list[str], episodes_per_task: int, *, seed: int = 0,
              batch_size: int = 10, videos_dir: Path | None = None, videos_per_task: int = 0,
              record_actions: bool = False, progress: bool = False, recorder=None, human_view_size: int = 0) -> dict:
@@ -158,11 +173,7 @@ def evaluate(loaded: LoadedPolicy, env_cfg, tasks: list[str], episodes_per_task:
     (per-task success with 95% intervals and the average) and, with `record_actions`, "retries". With a
     `recorder`, the first episode of each task is recorded for rerun (`human_view_size`: see make_task_env).
     """
-    from unittest import mock
-
-    import torch
     from lerobot.envs.factory import make_env_pre_post_processors
-    from lerobot.scripts import lerobot_eval
     from lerobot.utils.random_utils import set_seed
 
     if episodes_per_task < 1:
@@ -177,13 +188,8 @@ def evaluate(loaded: LoadedPolicy, env_cfg, tasks: list[str], episodes_per_task:
         env = make_task_env(env_cfg, task, min(batch_size, episodes_per_task), log, recorder, loaded.policy,
                             human_view_size)
         try:
-            # lerobot-eval hides its per-step bars only under slurm; without a terminal they would fill the log.
-            with torch.no_grad(), mock.patch.object(lerobot_eval, "inside_slurm", lambda: not sys.stderr.isatty()):
-                info = lerobot_eval.eval_policy(env, loaded.policy, env_pre, env_post, loaded.preprocessor,
-                                                loaded.postprocessor, n_episodes=episodes_per_task,
-                                                max_episodes_rendered=videos_per_task,
-                                                videos_dir=None if videos_dir is None else Path(videos_dir) / task,
-                                                start_seed=seed)
+            info = run_eval_policy(loaded, env, env_pre, env_post, episodes_per_task, seed, videos_per_task,
+                                   None if videos_dir is None else Path(videos_dir) / task)
         finally:
             env.close()
         episodes = info["per_episode"]
