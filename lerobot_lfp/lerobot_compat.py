@@ -138,7 +138,9 @@ def eval_freq_arg(steps: int) -> str:
 def translate_train_args(argv: list[str]) -> list[str]:
     """lerobot-train arguments written for either LeRobot, for the installed one: the eval period's flag, and a
     `--config_path` JSON that names it the other way (a translated copy in a temp file)."""
+    import atexit
     import json
+    import os
     import tempfile
 
     field = eval_freq_field()
@@ -157,6 +159,7 @@ def translate_train_args(argv: list[str]) -> list[str]:
                 tmp = tempfile.NamedTemporaryFile("w", suffix=".json", prefix=f"{path.stem}_", delete=False)
                 with tmp:
                     json.dump(config, tmp, indent=2)
+                atexit.register(os.unlink, tmp.name)  # read by lerobot-train in this process; gone when it ends
                 arg = f"--config_path={tmp.name}"
         out.append(arg)
     return out
