@@ -54,4 +54,5 @@ if ! in_root "test -f $STAMP"; then
   # The package itself, editable from /src, with its dev extras (its *.egg-info in /src is git-ignored).
   in_root "cd /src && HF_HUB_OFFLINE=0 $VENV/bin/python -m pip install -q -e '.[dev]' && touch $STAMP"
 fi
-in_root "cd /src && $*"
+# Each argument is quoted for the inner shell, so `-c "a; b"` arrives as one argument.
+in_root "cd /src && $(printf '%q ' "$@")"

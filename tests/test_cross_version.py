@@ -57,8 +57,7 @@ def _on_044(cmd: list[str], env: dict, bin_dir: Path) -> None:
 
 
 def _on_06(cmd: list[str]) -> None:
-    quoted = " ".join(f"'{c}'" for c in cmd)
-    proc = subprocess.run([str(RUNNER), quoted], cwd=REPO, capture_output=True, text=True, timeout=1800)
+    proc = subprocess.run([str(RUNNER), *cmd], cwd=REPO, capture_output=True, text=True, timeout=1800)
     assert proc.returncode == 0, f"0.6: {' '.join(cmd)}\n{proc.stdout[-1500:]}\n{proc.stderr[-3000:]}"
 
 
