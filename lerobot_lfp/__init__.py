@@ -18,13 +18,14 @@ if "MUJOCO_GL" not in os.environ and not os.environ.get("DISPLAY") and not os.en
 
 
 def register() -> None:
-    """Register the playground env and the lmp / gcbc / bc / mtbc policy types with LeRobot."""
+    """Register the playground env and the lmp / gcbc / bc / mtbc / mpc policy types with LeRobot."""
     from lerobot_lfp.envs import configuration_playground  # noqa: F401  (registers on import)
     from lerobot_lfp.envs.registration import register_gym_envs
     from lerobot_lfp.policies.bc import configuration_bc  # noqa: F401
     from lerobot_lfp.policies.common import processor_lfp  # noqa: F401  (the lfp_stack_goal step)
     from lerobot_lfp.policies.gcbc import configuration_gcbc  # noqa: F401
     from lerobot_lfp.policies.lmp import configuration_lmp  # noqa: F401
+    from lerobot_lfp.policies.mpc import configuration_mpc  # noqa: F401
     from lerobot_lfp.policies.mtbc import configuration_mtbc  # noqa: F401
 
     register_gym_envs()

@@ -26,7 +26,7 @@ from unittest import mock
 
 import torch
 
-FAST_PATH_POLICIES = ("lmp", "gcbc", "bc", "mtbc")
+FAST_PATH_POLICIES = ("lmp", "gcbc", "bc", "mtbc", "mpc")
 VALIDATION_WINDOWS = 512
 
 
@@ -144,9 +144,9 @@ def make_window_dataset(cfg, holdout: float = 0.0, held_out: dict | None = None)
 class Validator:
     """Every `every` optimizer steps: the policy's losses on a fixed batch of held-out windows, logged."""
 
-    def __init__(self, held_out: dict, every: int, output_dir: Path | None) -> None:
+    def __init__(self, held_out: dict, every: int, output_dir: Path | None, start_step: int = 0) -> None:
         self.held_out, self.every, self.output_dir = held_out, every, output_dir
-        self.step = 0
+        self.step = start_step  # a resumed run goes on counting from its checkpoint's step
         self._batch = None
 
     def __call__(self, policy) -> dict | None:
@@ -174,7 +174,10 @@ class Validator:
 
 @torch.no_grad()
 def validation_metrics(policy, batch: dict) -> dict:
-    """Action loss (recognition plan and, for lmp, proposal plan), KL and gripper accuracy on `batch`."""
+    """Action loss (recognition plan and, for lmp, proposal plan), KL and gripper accuracy on `batch`; a policy
+    with its own `validation_metrics` (mpc: the model's prediction error per horizon) reports those instead."""
+    if hasattr(policy, "validation_metrics"):
+        return policy.validation_metrics(batch)
     was_training = policy.training
     policy.eval()
     try:
@@ -191,6 +194,14 @@ def validation_metrics(policy, batch: dict) -> dict:
     return metrics
 
 
+def resumed_step(cfg) -> int:
+    """The optimizer step a `--resume=true` run starts from (LeRobot's training_state/training_step.json), else 0."""
+    if not getattr(cfg, "resume", False) or getattr(cfg, "checkpoint_path", None) is None:
+        return 0
+    path = Path(cfg.checkpoint_path) / "training_state" / "training_step.json"
+    return int(json.loads(path.read_text())["step"]) if path.exists() else 0
+
+
 def main(argv: list[str] | None = None) -> None:
     """Run lerobot-train's main with `argv` (default: this process's arguments after `train`)."""
     from lerobot.scripts import lerobot_train
@@ -204,7 +215,7 @@ def main(argv: list[str] | None = None) -> None:
     original_update = lerobot_train.update_policy
 
     def make_dataset(cfg):
-        state["validator"] = Validator(held_out, opts.val_freq, cfg.output_dir)
+        state["validator"] = Validator(held_out, opts.val_freq, cfg.output_dir, resumed_step(cfg))
         return make_window_dataset(cfg, opts.holdout, held_out)
 
     def update_policy(train_metrics, policy, batch, optimizer, grad_clip_norm, accelerator, *rest, **kwargs):

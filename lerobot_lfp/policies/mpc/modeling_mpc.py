@@ -1,0 +1,196 @@
+"""`mpc` as a LeRobot policy: training fits the ensemble's rolled-out predictions to play windows; acting plans
+with the cross-entropy method through the ensemble toward the goal state and executes the plan's first action(s).
+
+Batches: `observation.state` (B, T, D) normalised, `action` (B, T, 8) raw commands, `observation.ee_pose`
+(B, T, 7) the raw end-effector pose (the processor's), T = train_horizon + 1. At run time the goal arrives stacked
+onto the state as (B, 2, D), as for the play policies (`processor_lfp.StackGoalProcessorStep`).
+"""
+
+from __future__ import annotations
+
+import torch
+from lerobot.policies.pretrained import PreTrainedPolicy
+from lerobot.utils.constants import ACTION, OBS_STATE
+from torch import Tensor
+
+from lerobot_lfp.envs.scene import STATE_NAMES
+from lerobot_lfp.policies.common.action_codec import ActionCodec
+from lerobot_lfp.policies.common.processor_lfp import EE_POSE
+from lerobot_lfp.policies.mpc.configuration_mpc import MPCConfig
+from lerobot_lfp.policies.mpc.cost import goal_cost, state_weights
+from lerobot_lfp.policies.mpc.dynamics import EnsembleDynamics
+from lerobot_lfp.policies.mpc.planner import cem_plan, shift
+
+MODEL_ACTION_DIM = 7  # the codec's relative action: position offset, rotation vector, gripper in [-1, 1]
+PLANNED_DIMS = 5  # what the planner chooses: position offset (3), turn about the vertical, gripper
+YAW = 5  # the rotation vector's z in the model's action
+
+
+def planned_to_model(planned: Tensor) -> Tensor:
+    """(..., 5) planned actions -> (..., 7) the model's: no tilt, the gripper open (-1) or closed (+1)."""
+    zeros = planned.new_zeros(*planned.shape[:-1], 2)
+    grip = torch.where(planned[..., 4:5] > 0, 1.0, -1.0).to(planned.dtype)
+    return torch.cat([planned[..., :3], zeros, planned[..., 3:4], grip], dim=-1)
+
+
+class MPCPolicy(PreTrainedPolicy):
+    config_class = MPCConfig
+    name = "mpc"
+
+    def __init__(self, config: MPCConfig, dataset_meta=None, **kwargs) -> None:
+        super().__init__(config)
+        config.validate_features()
+        self.config = config
+        self.model = EnsembleDynamics(config.ensemble_size, config.state_dim, MODEL_ACTION_DIM,
+                                      tuple(config.model_hidden_dims))
+        self.codec = ActionCodec("relative", False, config.relative_position_scale, config.relative_rotation_scale,
+                                 config.action_dim)
+        names = None
+        if dataset_meta is not None:
+            names = dataset_meta.features.get(OBS_STATE, {}).get("names")
+        if names is None and config.state_dim == len(STATE_NAMES):
+            names = list(STATE_NAMES)  # the playground's; a saved model brings its own weights anyway
+        if names is None or len(names) != config.state_dim:
+            raise ValueError(f"mpc weighs the goal cost by observation.state's names; got {names} for "
+                             f"{config.state_dim} dims")
+        self.register_buffer("cost_weight", state_weights(list(names), config.cost_weights))
+        self.register_buffer("loss_weight", state_weights(list(names), config.model_loss_weights, default=1.0))
+        self.model.predicted.copy_((self.loss_weight > 0).float())
+        self.generator: torch.Generator | None = None
+        self.reset()
+
+    # ----- LeRobot API -----------------------------------------------------------------------------
+    def get_optim_params(self) -> dict:
+        return self.parameters()
+
+    def reset(self) -> None:
+        self._plan: Tensor | None = None  # (B, H, 5): the warm start for the next planning step
+        self._queue: Tensor | None = None  # (B, n, 5): planned actions not executed yet
+        self._queue_pos = 0
+        self._goal: Tensor | None = None
+
+    def forward(self, batch: dict[str, Tensor], reduction: str = "mean") -> tuple[Tensor, dict]:
+        errors, mask = self._rollout_errors(batch)
+        per_window = (errors * mask).sum(1) / mask.sum(1).clamp(min=1)  # (B,)
+        info = {"model_error_h1": float(errors[:, 0].mean().detach()),
+                f"model_error_h{errors.shape[1]}": float(errors[:, -1].mean().detach())}
+        if reduction == "none":
+            return per_window, info
+        loss = per_window.mean()
+        info["loss"] = float(loss.detach())
+        return loss, info
+
+    @torch.no_grad()
+    def validation_metrics(self, batch: dict[str, Tensor]) -> dict[str, float]:
+        """The held-out prediction error (mean squared, normalised state) after 1, H/2 and H rolled-out steps, beside
+        that of predicting no change at all (the reference a model must beat)."""
+        was_training = self.training
+        self.eval()
+        try:
+            errors, _ = self._rollout_errors(batch)
+        finally:
+            self.train(was_training)
+        h = errors.shape[1]
+        state = batch[OBS_STATE]
+        still = self._weighted_mean((state[:, 1 : h + 1] - state[:, :1]) ** 2)  # (B, H)
+        out = {}
+        for k in sorted({1, max(1, h // 2), h}):
+            out[f"val_model_error_h{k}"] = float(errors[:, k - 1].mean())
+            out[f"val_no_change_error_h{k}"] = float(still[:, k - 1].mean())
+        return out
+
+    @torch.no_grad()
+    def select_action(self, batch: dict[str, Tensor]) -> Tensor:
+        """Plan when the last plan's executed part is used up (or the goal changed), then its next action."""
+        self.eval()
+        current, goal, ee_pose = self._inputs(batch)
+        changed = self._goal is None or self._goal.shape != goal.shape or bool((self._goal - goal).abs().max() > 1e-6)
+        if changed:
+            self._plan = None  # a new goal (a chain's next one): the old plan's warm start is for the old goal
+        self._goal = goal
+        if changed or self._queue is None or self._queue_pos >= self._queue.shape[1]:
+            plan = self.plan(current, goal)
+            self._queue, self._queue_pos = plan[:, : self.config.n_action_steps], 0
+        step = self._queue[:, self._queue_pos]
+        self._queue_pos += 1
+        return self.codec.decode(planned_to_model(step), None, ee_pose)
+
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
+        """The whole planned sequence (B, horizon, 8) as absolute commands, each offset composed onto the last."""
+        self.eval()
+        current, goal, pose = self._inputs(batch)
+        plan = self.plan(current, goal)
+        out = []
+        for h in range(plan.shape[1]):
+            action = self.codec.decode(planned_to_model(plan[:, h]), None, pose)
+            out.append(action)
+            pose = action[:, :7]  # the controller reaches a command within one step's reach
+        return torch.stack(out, dim=1)
+
+    def plan(self, current: Tensor, goal: Tensor) -> Tensor:
+        """(B, D) normalised state and goal -> (B, horizon, 5) planned actions; keeps the warm start."""
+        cfg = self.config
+        if not bool(self.model.change_scale.any()):
+            raise ValueError("this mpc model was never trained (its change scale is unset): train it first")
+        b = current.shape[0]
+        if self._plan is None or self._plan.shape[0] != b:
+            self._plan = current.new_zeros(b, cfg.horizon, PLANNED_DIMS)
+
+        def cost(candidates: Tensor) -> Tensor:  # (B, N, H, 5) -> (B, N)
+            n = candidates.shape[1]
+            start = current[:, None].expand(-1, n, -1).reshape(b * n, -1)
+            predicted = self.model.rollout(start, planned_to_model(candidates).reshape(b * n, cfg.horizon, -1))
+            predicted = predicted.view(cfg.ensemble_size, b, n, cfg.horizon, -1)
+            return goal_cost(predicted, goal, self.cost_weight, cfg.terminal_weight)
+
+        best, mean = cem_plan(cost, self._plan, cfg.initial_std, cfg.num_iterations, cfg.num_samples,
+                              cfg.num_elites, cfg.min_std, self.generator)
+        self._plan = shift(mean, cfg.n_action_steps)
+        return best
+
+    def generate_model_card(self, dataset_repo_id: str, model_type: str, license: str | None,
+                            tags: list[str] | None):
+        from lerobot_lfp.policies.common.modeling_lfp import LfpPolicy
+
+        return LfpPolicy.generate_model_card(self, dataset_repo_id, model_type, license, tags)
+
+    # ----- helpers ---------------------------------------------------------------------------------
+    def _rollout_errors(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
+        """Squared error of every member's rolled-out prediction, per window and step: (B, H) and its mask."""
+        state, actions = batch[OBS_STATE], batch[ACTION]
+        if state.dim() != 3:
+            raise ValueError(f"{OBS_STATE} has shape {tuple(state.shape)}; training expects windows (B, T, D)")
+        ee_pose = batch.get(EE_POSE)
+        if ee_pose is None:
+            raise ValueError(f"mpc needs the raw end-effector pose {EE_POSE} (its processor's lfp_raw_ee_pose step)")
+        h = self.config.train_horizon
+        if state.shape[1] < h + 1:
+            raise ValueError(f"windows of {state.shape[1]} frames; train_horizon={h} needs {h + 1}")
+        if self.training:
+            self.model.fit_change_scale(state[:, : h + 1])
+        elif not bool(self.model.change_scale.any()):
+            raise ValueError("this mpc model was never trained (its change scale is unset): train it first")
+        encoded, _ = self.codec.encode(actions[:, :h], ee_pose[:, :h])
+        predicted = self.model.rollout(state[:, 0], encoded)  # (E, B, H, D)
+        errors = self._weighted_mean((predicted - state[None, :, 1 : h + 1]) ** 2).mean(0)  # (B, H)
+        pad = batch.get(f"{OBS_STATE}_is_pad")
+        valid = torch.ones_like(errors, dtype=torch.bool) if pad is None else ~pad[:, 1 : h + 1]
+        valid = valid & ~batch.get(f"{ACTION}_is_pad", torch.zeros_like(valid, dtype=torch.bool))[:, :h]
+        return errors, valid.float()
+
+    def _weighted_mean(self, squared: Tensor) -> Tensor:
+        """Mean over the state's parts under the model's loss weights."""
+        return (squared * self.loss_weight).sum(-1) / self.loss_weight.sum().clamp(min=1e-8)
+
+    def _inputs(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor, Tensor]:
+        state = batch[OBS_STATE]
+        if state.dim() != 3 or state.shape[1] != 2:
+            raise ValueError(f"mpc needs a goal: {OBS_STATE} stacked as (B, 2, D) with the goal (the playground env "
+                             f"and the lfp_stack_goal processor step do this); got shape {tuple(state.shape)}")
+        ee_pose = batch.get(EE_POSE)
+        if ee_pose is None:
+            raise ValueError(f"mpc needs the raw end-effector pose {EE_POSE} (its processor's lfp_raw_ee_pose step)")
+        if ee_pose.dim() == 3:
+            ee_pose = ee_pose[:, 0]
+        return state[:, 0], state[:, 1], ee_pose

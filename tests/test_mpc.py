@@ -1,0 +1,145 @@
+"""The `mpc` policy type: its config's checks, the goal cost, the CEM planner on a cost with a known minimum, the
+ensemble fitted to real play windows (it must beat predicting no change on them), planning with that model toward a
+goal, and real lerobot-train / lerobot-eval runs.
+
+Held-out prediction error needs more play than a test can collect (on one minute the networks overfit within 100
+steps); it is measured on the study's play by `lerobot-lfp train --policy.type=mpc` (validation.jsonl) instead."""
+
+import json
+import subprocess
+
+import pytest
+import torch
+
+import lerobot_lfp
+
+lerobot_lfp.register()
+
+from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata  # noqa: E402
+from lerobot.policies.factory import make_policy, make_pre_post_processors  # noqa: E402
+
+from lerobot_lfp.data.windows import InMemoryWindows  # noqa: E402
+from lerobot_lfp.envs.scene import STATE_INDEX, STATE_NAMES  # noqa: E402
+from lerobot_lfp.policies.mpc.configuration_mpc import MPCConfig  # noqa: E402
+from lerobot_lfp.policies.mpc.cost import goal_cost, state_weights  # noqa: E402
+from lerobot_lfp.policies.mpc.planner import cem_plan, shift  # noqa: E402
+
+SMALL = {"ensemble_size": 3, "model_hidden_dims": (128, 128), "train_horizon": 5, "horizon": 5,
+         "num_samples": 64, "num_elites": 8, "device": "cpu"}
+
+
+BAD = [("num_elites", 500), ("horizon", 0), ("n_action_steps", 20), ("planner", "mppi"), ("min_std", 0.0),
+       ("image_keys", ["observation.images.front"]), ("cost_weights", {"door": -1.0})]
+
+
+@pytest.mark.parametrize("field,value", BAD)
+def test_config_refuses_bad_settings_by_name(field, value):
+    with pytest.raises(ValueError, match=field.split("_")[0] if field == "cost_weights" else field):
+        MPCConfig(**{field: value})
+
+
+def test_cost_weights_resolve_by_longest_prefix_and_unknown_names_are_refused():
+    w = state_weights(list(STATE_NAMES), {"ee_": 1.0, "ee_x": 2.0, "light_": 5.0})
+    assert w[STATE_INDEX["ee_x"]] == 2.0 and w[STATE_INDEX["ee_y"]] == 1.0
+    assert w[STATE_INDEX["light_red"]] == 5.0 and w[STATE_INDEX["door"]] == 0.0
+    with pytest.raises(ValueError, match="lamp"):
+        state_weights(list(STATE_NAMES), {"lamp": 1.0})
+
+
+def test_goal_cost_averages_members_and_weighs_the_last_step():
+    goal = torch.zeros(1, 2)
+    predicted = torch.zeros(2, 1, 1, 3, 2)
+    predicted[0, 0, 0, -1, 0] = 1.0  # member 0 misses by 1 on the last step, dim 0
+    cost = goal_cost(predicted, goal, torch.tensor([2.0, 1.0]), terminal_weight=5.0)
+    assert torch.allclose(cost, torch.tensor([[2.0 * 5.0 / 2]]))
+
+
+def test_cem_finds_the_minimum_of_a_known_cost_inside_the_bounds():
+    target = torch.tensor([0.3, -0.5, 0.9, 1.0])  # the last one sits on the bound: it must come back clamped
+    target = target.expand(2, 4, 4).clone()
+    target[1] *= -1
+
+    def cost(candidates):  # (B, N, H, A) -> (B, N)
+        return ((candidates - target[:, None]) ** 2).sum((-1, -2))
+
+    g = torch.Generator().manual_seed(0)
+    best, mean = cem_plan(cost, torch.zeros(2, 4, 4), 0.6, iterations=30, samples=256, elites=16, min_std=0.01,
+                          generator=g)
+    assert (best - target).abs().max() < 0.05 and best.abs().max() <= 1.0
+    assert (mean - target).abs().max() < 0.05
+
+
+def test_shift_drops_executed_actions_and_repeats_the_last():
+    plan = torch.arange(4.0).view(1, 4, 1)
+    assert shift(plan, 1).flatten().tolist() == [1.0, 2.0, 3.0, 3.0]
+    assert shift(plan, 0).flatten().tolist() == [0.0, 1.0, 2.0, 3.0]
+
+
+@pytest.fixture(scope="module")
+def fitted(play_root):
+    """An mpc trained for 400 steps on real play windows, and a fixed batch of those windows."""
+    torch.manual_seed(0)
+    meta = LeRobotDatasetMetadata("test/play", root=play_root)
+    cfg = MPCConfig(**SMALL)
+    policy = make_policy(cfg, ds_meta=meta)
+    pre, _ = make_pre_post_processors(policy.config, dataset_stats=meta.stats)
+    kw = dict(kappa_low=cfg.kappa_low, kappa_high=cfg.kappa_high, window_frames=cfg.window_frames, image_keys=[])
+    train = InMemoryWindows.from_lerobot("test/play", play_root, episodes=[0, 1, 2], seed=0, **kw)
+    fixed = pre(train.get_batch(range(256)))
+    opt = torch.optim.Adam(policy.parameters(), lr=1e-3)
+    policy.train()
+    for step in range(400):
+        train.set_epoch(step * 64 // len(train))
+        loss, _ = policy.forward(pre(train.get_batch([(step * 64 + i) % len(train) for i in range(64)])))
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    return policy, pre, fixed, meta
+
+
+def test_fitted_model_beats_predicting_no_change_on_its_play(fitted):
+    policy, _, batch, _ = fitted
+    m = policy.validation_metrics(batch)
+    h = policy.config.train_horizon
+    for k in (1, h):
+        assert m[f"val_model_error_h{k}"] < 0.5 * m[f"val_no_change_error_h{k}"], m
+
+
+def test_planner_moves_the_hand_toward_a_goal_that_differs_only_in_the_hand(fitted):
+    policy, pre, batch, meta = fitted
+    policy.reset()
+    raw = batch["observation.ee_pose"][:4, 0]  # four start poses of play
+    mean = torch.as_tensor(meta.stats["observation.state"]["mean"], dtype=torch.float32)
+    std = torch.as_tensor(meta.stats["observation.state"]["std"], dtype=torch.float32)
+    state = batch["observation.state"][:4, 0]
+    goal = state.clone()
+    offset = torch.tensor([0.08, -0.08, 0.05])
+    goal[:, :3] = ((raw[:, :3] + offset) - mean[:3]) / std[:3]
+    policy.generator = torch.Generator().manual_seed(0)
+    policy.config.num_iterations, policy.config.num_samples = 6, 256  # a thorough search: the model is what is tested
+    batch = {"observation.state": torch.stack([state, goal], 1), "observation.ee_pose": torch.stack([raw, raw], 1)}
+    chunk = policy.predict_action_chunk(batch)  # (4, horizon, 8): where the plan takes the hand
+    move = chunk[:, -1, :3] - raw[:, :3]
+    cos = torch.nn.functional.cosine_similarity(move, offset.expand_as(move), dim=-1)
+    assert chunk.shape == (4, policy.config.horizon, 8) and (cos > 0.7).all(), (move, cos)
+    policy.reset()
+    assert policy.select_action(batch).shape == (4, 8)
+
+
+def test_lerobot_train_then_lerobot_eval_on_the_playground(play_root, tmp_path, bin_dir, subprocess_env):
+    out = tmp_path / "run"
+    small = [f"--policy.{k}={list(v) if isinstance(v, tuple) else v}" for k, v in SMALL.items()]
+    train = [str(bin_dir / "lerobot-train"), "--policy.type=mpc", "--dataset.repo_id=test/play",
+             f"--dataset.root={play_root}", "--steps=20", "--batch_size=8", "--num_workers=0", "--save_freq=20",
+             f"--output_dir={out}", "--wandb.enable=false", *small]
+    proc = subprocess.run(train, capture_output=True, text=True, env=subprocess_env, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    model = out / "checkpoints" / "last" / "pretrained_model"
+    assert json.loads((model / "config.json").read_text())["type"] == "mpc"
+    ev = [str(bin_dir / "lerobot-eval"), f"--policy.path={model}", "--env.type=playground",
+          "--env.task=push_red_button", "--env.cameras=[]", "--env.episode_length=8", "--eval.n_episodes=1",
+          "--eval.batch_size=1", f"--output_dir={tmp_path / 'eval'}"]
+    proc = subprocess.run(ev, capture_output=True, text=True, env=subprocess_env, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
+    assert info["overall"]["n_episodes"] == 1
