@@ -326,3 +326,19 @@ def test_scene_change_windows_from_lerobots_own_loader(play_root):
     bare = type(policy)(no_meta)
     with pytest.raises(ValueError, match="needs the dataset's state names and stats"):
         bare.forward(batch)
+
+
+def test_lmp_plan_sampling_mean_takes_the_proposals_mean(play_root):
+    policy, ds = _policy("lmp", play_root, "t/play", plan_sampling="mean")
+    pre, _ = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
+    obs = {"observation.state": ds[5]["observation.state"][None],
+           "observation.robot_state": {"goal_state": ds[40]["observation.state"][None]}, "task": ["play"]}
+    policy.reset()
+    policy.select_action(pre(dict(obs)))
+    assert torch.equal(policy.last_plan["z"], policy.last_plan["mean"])
+    policy.config.plan_sampling = "sample"
+    policy.reset()
+    policy.select_action(pre(dict(obs)))
+    assert not torch.equal(policy.last_plan["z"], policy.last_plan["mean"])
+    with pytest.raises(ValueError, match="plan_sampling 'median' is not one of"):
+        PreTrainedConfig.get_choice_class("lmp")(plan_sampling="median")

@@ -14,6 +14,8 @@ from lerobot.configs.policies import PreTrainedConfig
 
 from lerobot_lfp.policies.common.configuration_lfp import PlayRecipeConfig
 
+PLAN_SAMPLING = ("sample", "mean")
+
 
 @PreTrainedConfig.register_subclass("lmp")
 @dataclass
@@ -29,9 +31,13 @@ class LMPConfig(PlayRecipeConfig):
     kl_warmup_steps: int = 0  # beta ramps linearly from 0 over this many optimizer steps
     free_bits: float = 0.0  # nats per window of KL that are not penalised
     replan_every: int = 32  # run-time re-planning period (the paper's kappa)
+    # Run time: "sample" draws each plan from the proposal (the paper's), "mean" takes the proposal's mean.
+    plan_sampling: str = "sample"
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        if self.plan_sampling not in PLAN_SAMPLING:
+            raise ValueError(f"plan_sampling {self.plan_sampling!r} is not one of {PLAN_SAMPLING}")
         if self.beta < 0 or self.latent_dim < 1 or self.replan_every < 1 or self.recognition_stride < 1:
             raise ValueError(f"need beta >= 0, latent_dim >= 1, replan_every >= 1, recognition_stride >= 1; got "
                              f"{self.beta}, {self.latent_dim}, {self.replan_every}, {self.recognition_stride}")

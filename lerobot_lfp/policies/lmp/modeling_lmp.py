@@ -31,14 +31,14 @@ class LMPPolicy(LfpPolicy):
         self.last_plan: dict[str, torch.Tensor | int] | None = None
 
     def _run_time_plan(self, current: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
-        """z drawn from the proposal, re-drawn every `replan_every` steps, and at once for a row whose goal changed
-        (a chain's next goal)."""
+        """z drawn from the proposal (or its mean, `plan_sampling="mean"`), re-drawn every `replan_every` steps, and
+        at once for a row whose goal changed (a chain's next goal)."""
         changed = self._goal_changed
         scheduled = self._plan is None or self._plan.shape[0] != current.shape[0] or \
             self._steps % self.config.replan_every == 0
         if scheduled or (changed is not None and bool(changed.any())):
             mu, log_std = self.net.propose(current, goal)
-            z = mu + log_std.exp() * torch.randn_like(mu)
+            z = mu if self.config.plan_sampling == "mean" else mu + log_std.exp() * torch.randn_like(mu)
             self._plan = z if scheduled else torch.where(changed[:, None], z, self._plan)
             self.last_plan = {"step": self._steps, "z": self._plan, "mean": mu, "std": log_std.exp()}
         return self._plan
