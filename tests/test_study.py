@@ -1,5 +1,6 @@
 """`lerobot-lfp reproduce --preset smoke` end to end, and the study's own measurements."""
 
+import importlib.metadata
 import json
 import subprocess
 
@@ -58,7 +59,7 @@ def test_smoke_preset_writes_every_artefact(smoke):
         t["target"] for t in s["targets"]}
     assert list((base / "work" / "videos" / "chains_lmp").rglob("*.mp4"))
     assert (base / "work" / "videos" / "chains_lmp.rrd").stat().st_size > 0
-    assert s["versions"]["lerobot"].startswith("0.4")
+    assert s["versions"]["lerobot"] == importlib.metadata.version("lerobot")  # whichever LeRobot ran it
     for f in FIGURES:
         with Image.open(out / f) as im:
             assert im.size[0] > 300 and im.size[1] > 200, f
