@@ -143,3 +143,19 @@ def test_lerobot_train_then_lerobot_eval_on_the_playground(play_root, tmp_path, 
     assert proc.returncode == 0, proc.stderr[-3000:]
     info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 1
+
+
+def test_a_saved_policy_takes_new_cost_weights(fitted, tmp_path):
+    from lerobot.configs.policies import PreTrainedConfig
+
+    from lerobot_lfp.policies.mpc.modeling_mpc import MPCPolicy
+
+    policy = fitted[0]
+    policy.save_pretrained(tmp_path)
+    cfg = PreTrainedConfig.from_pretrained(tmp_path)
+    assert cfg.state_names == list(STATE_NAMES)
+    cfg.cost_weights = {"door": 7.0}
+    loaded = MPCPolicy.from_pretrained(tmp_path, config=cfg)
+    assert loaded.cost_weight[STATE_INDEX["door"]] == 7.0 and loaded.cost_weight[STATE_INDEX["ee_x"]] == 0.0
+    torch.testing.assert_close(loaded.model.change_scale, policy.model.change_scale)
+    torch.testing.assert_close(loaded.model.out.weight, policy.model.out.weight)

@@ -61,6 +61,9 @@ class MPCConfig(PreTrainedConfig):
     # with the last step counted `terminal_weight` times; the ensemble's members' costs are averaged.
     cost_weights: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_COST_WEIGHTS))
     terminal_weight: float = 5.0
+    # observation.state's names, which the weights above are resolved against: filled from the dataset when the
+    # policy is made, and saved with it, so a saved policy takes new weights (`--policy.cost_weights=...`).
+    state_names: list[str] | None = None
     # Relative action scales (metres, radians), as in the play policies' relative actions.
     relative_position_scale: float = 0.05
     relative_rotation_scale: float = 0.35

@@ -41,7 +41,7 @@ class EnsembleDynamics(nn.Module):
             self.out.bias.zero_()
         self.members = members
         # 1 for the parts the model predicts, 0 for those it carries over unchanged (set by the policy).
-        self.register_buffer("predicted", torch.ones(state_dim))
+        self.register_buffer("predicted", torch.ones(state_dim), persistent=False)
         # The typical one-step change of each part (set from the first training batch, `fit_change_scale`): the
         # networks predict changes in these units, so a hand moving 1 cm and a door moving 1 mm are both O(1).
         self.register_buffer("change_scale", torch.zeros(state_dim))

@@ -45,16 +45,19 @@ class MPCPolicy(PreTrainedPolicy):
                                       tuple(config.model_hidden_dims))
         self.codec = ActionCodec("relative", False, config.relative_position_scale, config.relative_rotation_scale,
                                  config.action_dim)
-        names = None
-        if dataset_meta is not None:
+        names = config.state_names
+        if names is None and dataset_meta is not None:
             names = dataset_meta.features.get(OBS_STATE, {}).get("names")
         if names is None and config.state_dim == len(STATE_NAMES):
-            names = list(STATE_NAMES)  # the playground's; a saved model brings its own weights anyway
+            names = list(STATE_NAMES)  # the playground's
         if names is None or len(names) != config.state_dim:
             raise ValueError(f"mpc weighs the goal cost by observation.state's names; got {names} for "
-                             f"{config.state_dim} dims")
-        self.register_buffer("cost_weight", state_weights(list(names), config.cost_weights))
-        self.register_buffer("loss_weight", state_weights(list(names), config.model_loss_weights, default=1.0))
+                             f"{config.state_dim} dims (set --policy.state_names)")
+        config.state_names = list(names)
+        # Derived from the config at every load (not saved), so overriding the weights of a saved policy takes effect.
+        self.register_buffer("cost_weight", state_weights(config.state_names, config.cost_weights), persistent=False)
+        self.register_buffer("loss_weight", state_weights(config.state_names, config.model_loss_weights, default=1.0),
+                             persistent=False)
         self.model.predicted.copy_((self.loss_weight > 0).float())
         self.generator: torch.Generator | None = None
         self.reset()
