@@ -20,9 +20,10 @@ from lerobot.optim.optimizers import AdamConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 # Weight of each part of observation.state in the goal cost, by name prefix (normalised units); parts not named
-# cost nothing. The objects and articulations count most; the hand's position a little, which draws it towards
-# where the goal has it; the arm's joints, the fingers' width and the buttons (which spring back) not at all.
-DEFAULT_COST_WEIGHTS = {"ee_x": 0.3, "ee_y": 0.3, "ee_z": 0.3, "block_x": 3.0, "block_y": 3.0, "block_z": 3.0,
+# cost nothing. The hand's position counts most: where the goal has the hand is the plan's surest guide (validation
+# trials, results/mpc/README.md: weight 0.3, 3, 10, 30 solved 4, 8, 11, 15 of 28 door, drawer and button cases); the
+# objects and articulations next; the arm's joints, the fingers' width and the buttons (which spring back) not at all.
+DEFAULT_COST_WEIGHTS = {"ee_x": 30.0, "ee_y": 30.0, "ee_z": 30.0, "block_x": 3.0, "block_y": 3.0, "block_z": 3.0,
                         "block_q": 0.5, "door": 5.0, "drawer": 5.0, "light_": 5.0}
 # Weight of each part of observation.state in the model's loss, by name prefix; parts not named count 1. A part
 # weighted 0 is not predicted: the model carries it over unchanged. The buttons spring back within a few frames and
