@@ -123,7 +123,11 @@ def test_planner_moves_the_hand_toward_a_goal_that_differs_only_in_the_hand(fitt
     cos = torch.nn.functional.cosine_similarity(move, offset.expand_as(move), dim=-1)
     assert chunk.shape == (4, policy.config.horizon, 8) and (cos > 0.7).all(), (move, cos)
     policy.reset()
-    assert policy.select_action(batch).shape == (4, 8)
+    action = policy.select_action(batch)
+    assert action.shape == (4, 8)
+    from lerobot_lfp.envs.controller import ACTION_HIGH, ACTION_LOW
+
+    assert (action >= torch.as_tensor(ACTION_LOW)).all() and (action <= torch.as_tensor(ACTION_HIGH)).all()
 
 
 def test_lerobot_train_then_lerobot_eval_on_the_playground(play_root, tmp_path, bin_dir, subprocess_env):

@@ -13,6 +13,7 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
 from torch import Tensor
 
+from lerobot_lfp.envs.controller import ACTION_HIGH, ACTION_LOW
 from lerobot_lfp.envs.scene import STATE_NAMES
 from lerobot_lfp.policies.common.action_codec import ActionCodec
 from lerobot_lfp.policies.common.processor_lfp import EE_POSE
@@ -116,7 +117,7 @@ class MPCPolicy(PreTrainedPolicy):
             self._queue, self._queue_pos = plan[:, : self.config.n_action_steps], 0
         step = self._queue[:, self._queue_pos]
         self._queue_pos += 1
-        return self.codec.decode(planned_to_model(step), None, ee_pose)
+        return self._command(step, ee_pose)
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
@@ -126,7 +127,7 @@ class MPCPolicy(PreTrainedPolicy):
         plan = self.plan(current, goal)
         out = []
         for h in range(plan.shape[1]):
-            action = self.codec.decode(planned_to_model(plan[:, h]), None, pose)
+            action = self._command(plan[:, h], pose)
             out.append(action)
             pose = action[:, :7]  # the controller reaches a command within one step's reach
         return torch.stack(out, dim=1)
@@ -181,6 +182,12 @@ class MPCPolicy(PreTrainedPolicy):
         valid = torch.ones_like(errors, dtype=torch.bool) if pad is None else ~pad[:, 1 : h + 1]
         valid = valid & ~batch.get(f"{ACTION}_is_pad", torch.zeros_like(valid, dtype=torch.bool))[:, :h]
         return errors, valid.float()
+
+    def _command(self, planned: Tensor, ee_pose: Tensor) -> Tensor:
+        """(B, 5) planned action -> (B, 8) the env's absolute command, inside the playground's action box."""
+        action = self.codec.decode(planned_to_model(planned), None, ee_pose)
+        low, high = (torch.as_tensor(b, dtype=action.dtype, device=action.device) for b in (ACTION_LOW, ACTION_HIGH))
+        return torch.maximum(torch.minimum(action, high), low)
 
     def _weighted_mean(self, squared: Tensor) -> Tensor:
         """Mean over the state's parts under the model's loss weights."""
