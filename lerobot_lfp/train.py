@@ -153,7 +153,7 @@ class Validator:
         self.step += 1
         if not self.every or "windows" not in self.held_out or self.step % self.every:
             return None
-        metrics = {"step": self.step, **validation_metrics(policy, self._prepared(policy))}
+        metrics = {"step": self.step, **policy.validation_metrics(self._prepared(policy))}
         logging.info("validation " + " ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
                                               for k, v in metrics.items()))
         if self.output_dir is not None:
@@ -170,28 +170,6 @@ class Validator:
             pre, _ = make_pre_post_processors(policy.config, dataset_stats=self.held_out["meta"].stats)
             self._batch = pre(windows.get_batch(range(min(VALIDATION_WINDOWS, len(windows)))))
         return self._batch
-
-
-@torch.no_grad()
-def validation_metrics(policy, batch: dict) -> dict:
-    """Action loss (recognition plan and, for lmp, proposal plan), KL and gripper accuracy on `batch`; a policy
-    with its own `validation_metrics` (mpc: the model's prediction error per horizon) reports those instead."""
-    if hasattr(policy, "validation_metrics"):
-        return policy.validation_metrics(batch)
-    was_training = policy.training
-    policy.eval()
-    try:
-        out = policy.window_outputs(batch, plan="recognition")
-        metrics = {"val_action_loss": float(out["action_loss"].mean())}
-        if out["kl"] is not None:
-            metrics["val_kl"] = float(out["kl"].mean())
-            metrics["val_action_loss_proposal"] = float(policy.window_outputs(batch, plan="proposal")
-                                                        ["action_loss"].mean())
-        if out["gripper_accuracy"] is not None:
-            metrics["val_gripper_accuracy"] = float(out["gripper_accuracy"].mean())
-    finally:
-        policy.train(was_training)
-    return metrics
 
 
 def resumed_step(cfg) -> int:

@@ -1,6 +1,7 @@
 """The model card of a pushed policy: its type, its training data and its measured results.
 
-The policy class writes the head of the card (`LfpPolicy.generate_model_card` names the lerobot_lfp type);
+The policy class writes the head of the card (its `generate_model_card` calls `card_head`, which names the
+lerobot_lfp type);
 the results come from lerobot-eval's `eval_info.json` when one is given, and the card says so when none is.
 """
 
@@ -11,6 +12,20 @@ import math
 from pathlib import Path
 
 from lerobot_lfp.hub.errors import HubError
+
+
+def card_head(dataset_repo_id: str, model_type: str, license: str | None, tags: list[str] | None):
+    """The card LeRobot's template would write, naming the plugin type (the template says "Model type not
+    recognized" for plugin types)."""
+    from huggingface_hub import ModelCard, ModelCardData
+
+    data = ModelCardData(license=license or "apache-2.0", library_name="lerobot", pipeline_tag="robotics",
+                         tags=sorted(set(tags or []) | {"robotics", "lerobot", "lerobot_lfp", model_type}),
+                         model_name=model_type, datasets=dataset_repo_id)
+    body = (f"# {model_type} (lerobot_lfp)\n\nPolicy type `{model_type}` from lerobot_lfp (Learning Latent Plans "
+            f"from Play, Lynch et al. 2019), trained on `{dataset_repo_id}`. Load it with `--policy.path` once "
+            "the `lerobot_policy_lfp` package is installed.\n")
+    return ModelCard(f"---\n{data.to_yaml()}\n---\n\n{body}")
 
 
 def training_dataset(folder: Path, override: str | None = None) -> str:

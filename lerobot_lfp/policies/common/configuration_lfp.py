@@ -23,8 +23,45 @@ GRIPPER_HEADS = ("binary", "continuous")
 POLICY_NETWORKS = ("rnn", "mlp")
 
 
+class WindowHooks:
+    """LeRobot's config hooks for a policy trained on windows of `window_frames` consecutive frames with Adam at
+    its `optimizer_*` fields: shared by the lerobot_lfp configs (LfpConfig, MPCConfig), which define those."""
+
+    @property
+    def observation_delta_indices(self) -> list[int]:
+        return list(range(self.window_frames))
+
+    @property
+    def action_delta_indices(self) -> list[int]:
+        return list(range(self.window_frames))
+
+    @property
+    def reward_delta_indices(self) -> None:
+        return None
+
+    @property
+    def drop_n_last_frames(self) -> int:
+        """LeRobot 0.4.4 then samples with EpisodeAwareSampler, so no window runs past its episode."""
+        return self.window_frames - 1
+
+    def get_optimizer_preset(self) -> AdamConfig:
+        return AdamConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay,
+                          grad_clip_norm=self.optimizer_grad_clip_norm)
+
+    def get_scheduler_preset(self) -> None:
+        return None
+
+    @property
+    def state_dim(self) -> int:
+        return self.input_features[OBS_STATE].shape[0]
+
+    @property
+    def action_dim(self) -> int:
+        return self.output_features[ACTION].shape[0]
+
+
 @dataclass
-class LfpConfig(PreTrainedConfig):
+class LfpConfig(WindowHooks, PreTrainedConfig):
     """Base of the lerobot_lfp policy configs; not registered itself."""
 
     # Windows.
@@ -152,30 +189,6 @@ class LfpConfig(PreTrainedConfig):
     def window_frames(self) -> int:
         return self.kappa_high + 1
 
-    @property
-    def observation_delta_indices(self) -> list[int]:
-        return list(range(self.window_frames))
-
-    @property
-    def action_delta_indices(self) -> list[int]:
-        return list(range(self.window_frames))
-
-    @property
-    def reward_delta_indices(self) -> None:
-        return None
-
-    @property
-    def drop_n_last_frames(self) -> int:
-        """LeRobot 0.4.4 then samples with EpisodeAwareSampler, so no window runs past its episode."""
-        return self.window_frames - 1
-
-    def get_optimizer_preset(self) -> AdamConfig:
-        return AdamConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay,
-                          grad_clip_norm=self.optimizer_grad_clip_norm)
-
-    def get_scheduler_preset(self) -> None:
-        return None
-
     def validate_features(self) -> None:
         """Clear errors for inputs the policy cannot use (LeRobot never calls this; the policy does)."""
         if ACTION not in self.output_features:
@@ -196,14 +209,6 @@ class LfpConfig(PreTrainedConfig):
         if missing:
             raise ValueError(f"image_keys {missing} are not cameras of the dataset; it has {available or 'none'}")
         return sorted(self.image_keys)
-
-    @property
-    def state_dim(self) -> int:
-        return self.input_features[OBS_STATE].shape[0]
-
-    @property
-    def action_dim(self) -> int:
-        return self.output_features[ACTION].shape[0]
 
     @property
     def image_size(self) -> int:

@@ -445,15 +445,28 @@ class LfpPolicy(PreTrainedPolicy):
     def generate_model_card(self, dataset_repo_id: str, model_type: str, license: str | None,
                             tags: list[str] | None):
         """LeRobot's template says "Model type not recognized" for plugin types: name ours."""
-        from huggingface_hub import ModelCard, ModelCardData
+        from lerobot_lfp.hub.model_card import card_head
 
-        data = ModelCardData(license=license or "apache-2.0", library_name="lerobot", pipeline_tag="robotics",
-                             tags=sorted(set(tags or []) | {"robotics", "lerobot", "lerobot_lfp", model_type}),
-                             model_name=model_type, datasets=dataset_repo_id)
-        body = (f"# {model_type} (lerobot_lfp)\n\nPolicy type `{model_type}` from lerobot_lfp (Learning Latent Plans "
-                f"from Play, Lynch et al. 2019), trained on `{dataset_repo_id}`. Load it with `--policy.path` once "
-                "the `lerobot_policy_lfp` package is installed.\n")
-        return ModelCard(f"---\n{data.to_yaml()}\n---\n\n{body}")
+        return card_head(dataset_repo_id, model_type, license, tags)
+
+    @torch.no_grad()
+    def validation_metrics(self, batch: dict[str, Tensor]) -> dict[str, float]:
+        """On held-out windows: the action loss (under the recognition's plan and, for lmp, the proposal's), the KL
+        and the gripper's accuracy, as calvin_agent reports them (`lerobot-lfp train`'s validation)."""
+        was_training = self.training
+        self.eval()
+        try:
+            out = self.window_outputs(batch, plan="recognition")
+            metrics = {"val_action_loss": float(out["action_loss"].mean())}
+            if out["kl"] is not None:
+                metrics["val_kl"] = float(out["kl"].mean())
+                metrics["val_action_loss_proposal"] = float(self.window_outputs(batch, plan="proposal")
+                                                            ["action_loss"].mean())
+            if out["gripper_accuracy"] is not None:
+                metrics["val_gripper_accuracy"] = float(out["gripper_accuracy"].mean())
+        finally:
+            self.train(was_training)
+        return metrics
 
     # ----- helpers ---------------------------------------------------------------------------------
     def _run_time_plan(self, current: Tensor, goal: Tensor) -> Tensor:

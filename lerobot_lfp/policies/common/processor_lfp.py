@@ -94,18 +94,21 @@ class RawEndEffectorPoseStep(ObservationProcessorStep):
 
 
 def make_lfp_pre_post_processors(
-    config: LfpConfig, dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None
+    config: LfpConfig, dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None,
+    raw_ee_pose: bool | None = None,
 ) -> PrePostProcessors:
     """Rename -> batch -> stack goal [-> raw ee pose] -> device -> normalize; unnormalize -> cpu.
 
-    LeRobot's step names; the raw ee pose step only for `action_space="relative"`.
+    LeRobot's step names; the raw ee pose step when `raw_ee_pose` (default: for `action_space="relative"`).
     """
+    if raw_ee_pose is None:
+        raw_ee_pose = config.action_space == "relative"
     features = {**config.input_features, **config.output_features}
     pre = [
         RenameObservationsProcessorStep(rename_map={}),
         AddBatchDimensionProcessorStep(),
         StackGoalProcessorStep(),
-        *([RawEndEffectorPoseStep()] if config.action_space == "relative" else []),
+        *([RawEndEffectorPoseStep()] if raw_ee_pose else []),
         DeviceProcessorStep(device=config.device),
         NormalizerProcessorStep(features=features, norm_map=config.normalization_mapping, stats=dataset_stats,
                                 device=config.device),

@@ -16,8 +16,9 @@ from dataclasses import dataclass, field
 
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.configs.types import NormalizationMode
-from lerobot.optim.optimizers import AdamConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
+
+from lerobot_lfp.policies.common.configuration_lfp import WindowHooks
 
 # Weight of each part of observation.state in the goal cost, by name prefix (normalised units); parts not named
 # cost nothing. The hand's position counts most: where the goal has the hand is the plan's surest guide (validation
@@ -38,7 +39,7 @@ PLANNERS = ("cem",)
 
 @PreTrainedConfig.register_subclass("mpc")
 @dataclass
-class MPCConfig(PreTrainedConfig):
+class MPCConfig(WindowHooks, PreTrainedConfig):
     # The model: `ensemble_size` MLPs, each predicting the change of the normalised state from the normalised
     # state and the encoded action, trained on windows of `train_horizon` actions rolled out from their first
     # state (the multi-step loss keeps a plan's predictions sound past one step).
@@ -123,34 +124,7 @@ class MPCConfig(PreTrainedConfig):
     def window_sampling(self) -> str:
         return "uniform"
 
-    @property
-    def action_space(self) -> str:
-        return "relative"  # the processor keeps the raw end-effector pose for the codec
-
-    # ----- LeRobot hooks ---------------------------------------------------------------------------------
-    @property
-    def observation_delta_indices(self) -> list[int]:
-        return list(range(self.window_frames))
-
-    @property
-    def action_delta_indices(self) -> list[int]:
-        return list(range(self.window_frames))
-
-    @property
-    def reward_delta_indices(self) -> None:
-        return None
-
-    @property
-    def drop_n_last_frames(self) -> int:
-        return self.window_frames - 1
-
-    def get_optimizer_preset(self) -> AdamConfig:
-        return AdamConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay,
-                          grad_clip_norm=self.optimizer_grad_clip_norm)
-
-    def get_scheduler_preset(self) -> None:
-        return None
-
+    # ----- LeRobot hooks: the delta indices, optimizer and state / action sizes are WindowHooks' -----------
     def validate_features(self) -> None:
         if ACTION not in self.output_features or OBS_STATE not in self.input_features:
             raise ValueError(f"mpc needs '{OBS_STATE}' and '{ACTION}'; got inputs {sorted(self.input_features)}, "
@@ -160,11 +134,3 @@ class MPCConfig(PreTrainedConfig):
                              f"action has {self.action_dim} dims")
         if self.state_dim < 7:
             raise ValueError(f"{OBS_STATE} has {self.state_dim} dims; mpc needs the end-effector pose as its first 7")
-
-    @property
-    def state_dim(self) -> int:
-        return self.input_features[OBS_STATE].shape[0]
-
-    @property
-    def action_dim(self) -> int:
-        return self.output_features[ACTION].shape[0]

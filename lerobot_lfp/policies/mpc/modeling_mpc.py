@@ -135,8 +135,7 @@ class MPCPolicy(PreTrainedPolicy):
     def plan(self, current: Tensor, goal: Tensor) -> Tensor:
         """(B, D) normalised state and goal -> (B, horizon, 5) planned actions; keeps the warm start."""
         cfg = self.config
-        if not bool(self.model.change_scale.any()):
-            raise ValueError("this mpc model was never trained (its change scale is unset): train it first")
+        self._check_trained()
         b = current.shape[0]
         if self._plan is None or self._plan.shape[0] != b:
             self._plan = current.new_zeros(b, cfg.horizon, PLANNED_DIMS)
@@ -155,9 +154,9 @@ class MPCPolicy(PreTrainedPolicy):
 
     def generate_model_card(self, dataset_repo_id: str, model_type: str, license: str | None,
                             tags: list[str] | None):
-        from lerobot_lfp.policies.common.modeling_lfp import LfpPolicy
+        from lerobot_lfp.hub.model_card import card_head
 
-        return LfpPolicy.generate_model_card(self, dataset_repo_id, model_type, license, tags)
+        return card_head(dataset_repo_id, model_type, license, tags)
 
     # ----- helpers ---------------------------------------------------------------------------------
     def _rollout_errors(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
@@ -173,8 +172,7 @@ class MPCPolicy(PreTrainedPolicy):
             raise ValueError(f"windows of {state.shape[1]} frames; train_horizon={h} needs {h + 1}")
         if self.training:
             self.model.fit_change_scale(state[:, : h + 1])
-        elif not bool(self.model.change_scale.any()):
-            raise ValueError("this mpc model was never trained (its change scale is unset): train it first")
+        self._check_trained()
         encoded, _ = self.codec.encode(actions[:, :h], ee_pose[:, :h])
         predicted = self.model.rollout(state[:, 0], encoded)  # (E, B, H, D)
         errors = self._weighted_mean((predicted - state[None, :, 1 : h + 1]) ** 2).mean(0)  # (B, H)
@@ -182,6 +180,10 @@ class MPCPolicy(PreTrainedPolicy):
         valid = torch.ones_like(errors, dtype=torch.bool) if pad is None else ~pad[:, 1 : h + 1]
         valid = valid & ~batch.get(f"{ACTION}_is_pad", torch.zeros_like(valid, dtype=torch.bool))[:, :h]
         return errors, valid.float()
+
+    def _check_trained(self) -> None:
+        if not bool(self.model.change_scale.any()):
+            raise ValueError("this mpc model was never trained (its change scale is unset): train it first")
 
     def _command(self, planned: Tensor, ee_pose: Tensor) -> Tensor:
         """(B, 5) planned action -> (B, 8) the env's absolute command, inside the playground's action box."""

@@ -12,4 +12,4 @@ from lerobot_lfp.policies.mpc.configuration_mpc import MPCConfig
 def make_mpc_pre_post_processors(
     config: MPCConfig, dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None
 ) -> PrePostProcessors:
-    return make_lfp_pre_post_processors(config, dataset_stats)
+    return make_lfp_pre_post_processors(config, dataset_stats, raw_ee_pose=True)  # relative actions
