@@ -29,7 +29,8 @@ SMALL = {"ensemble_size": 3, "model_hidden_dims": (128, 128), "train_horizon": 5
 
 
 BAD = [("num_elites", 500), ("horizon", 0), ("n_action_steps", 20), ("planner", "mppi"), ("min_std", 0.0),
-       ("image_keys", ["observation.images.front"]), ("cost_weights", {"door": -1.0})]
+       ("image_keys", ["observation.images.front"]), ("cost_weights", {"door": -1.0}), ("goal", "image"),
+       ("goal", "classifier"), ("goal_classifier_hidden_dim", 0), ("goal_classifier_cost", "prob")]
 
 
 @pytest.mark.parametrize("field,value", BAD)
@@ -147,6 +148,20 @@ def test_lerobot_train_then_lerobot_eval_on_the_playground(play_root, tmp_path, 
     assert proc.returncode == 0, proc.stderr[-3000:]
     info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 1
+    # Goals from examples: classifiers fitted from one expert example per task, then the same stock lerobot-eval.
+    goals = tmp_path / "classifier"
+    fit = [str(bin_dir / "lerobot-lfp"), "goal-classifiers", f"--policy-path={model}", f"--output-dir={goals}",
+           "--examples=1", "--steps=50"]
+    proc = subprocess.run(fit, capture_output=True, text=True, env=subprocess_env, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "fitted 18 goal classifiers from 1 examples each" in proc.stdout
+    saved = json.loads((goals / "config.json").read_text())
+    assert saved["goal"] == "classifier" and "push_red_button" in saved["goal_tasks"]
+    ev[1] = f"--policy.path={goals}"
+    ev[-1] = f"--output_dir={tmp_path / 'eval_classifier'}"
+    proc = subprocess.run(ev, capture_output=True, text=True, env=subprocess_env, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert json.loads((tmp_path / "eval_classifier" / "eval_info.json").read_text())["overall"]["n_episodes"] == 1
 
 
 def test_a_saved_policy_takes_new_cost_weights(fitted, tmp_path):
@@ -163,3 +178,100 @@ def test_a_saved_policy_takes_new_cost_weights(fitted, tmp_path):
     assert loaded.cost_weight[STATE_INDEX["door"]] == 7.0 and loaded.cost_weight[STATE_INDEX["ee_x"]] == 0.0
     torch.testing.assert_close(loaded.model.change_scale, policy.model.change_scale)
     torch.testing.assert_close(loaded.model.out.weight, policy.model.out.weight)
+
+
+# ----- goals from a few examples (goal=classifier) -------------------------------------------------------------
+def _toy_examples(n: int = 5, d: int = 4, seed: int = 0):
+    """Task k of 2 is done when state dim k rose by 2 from the start; play pairs change every dim a little."""
+    g = torch.Generator().manual_seed(seed)
+    starts = torch.randn(2, n, d, generator=g)
+    goals = starts.clone()
+    goals[0, :, 0] += 2.0
+    goals[1, :, 1] += 2.0
+    play_a = torch.randn(4000, d, generator=g)
+    play_b = play_a + 0.3 * torch.randn(4000, d, generator=g)
+    return starts, goals, play_a, play_b
+
+
+def test_goal_classifiers_learn_each_task_from_five_examples_and_generalise():
+    from lerobot_lfp.policies.mpc.goal_classifier import GoalClassifiers, classifier_cost, fit_goal_classifiers
+
+    torch.manual_seed(0)
+    starts, goals, play_a, play_b = _toy_examples()
+    clf = GoalClassifiers(2, 4, 32)
+    report = fit_goal_classifiers(clf, starts, goals, play_a, play_b, steps=400, noise_std=0.2)
+    assert report["examples_recognised_0"] == report["examples_recognised_1"] == 1.0
+    fresh = torch.randn(50, 4, generator=torch.Generator().manual_seed(9))  # starts never seen
+    done0, done1 = fresh.clone(), fresh.clone()
+    done0[:, 0] += 2.0
+    done1[:, 1] += 2.0
+    both = torch.stack([fresh, fresh])
+    with torch.no_grad():
+        on0 = clf(both, torch.stack([done0, done0]))  # (2 tasks, 50): each task's verdict on "dim 0 rose"
+        on1 = clf(both, torch.stack([done1, done1]))
+        still = clf(both, both)
+    assert (on0[0] > on0[1]).float().mean() > 0.9 and (on1[1] > on1[0]).float().mean() > 0.9
+    assert (on0[0] > still[0]).float().mean() > 0.9
+    # One row per env with its own task gives what that task's network says.
+    task = torch.tensor([0, 1, 1])
+    states = torch.stack([done0[:3], done1[:3]], 1)  # (3, 2 candidates, 4)
+    with torch.no_grad():
+        rows = clf.task_logits(task, fresh[:3], states)
+        want = torch.stack([clf(both[:, :3], torch.stack([states[:, j]] * 2))[task, torch.arange(3)]
+                            for j in range(2)], 1)
+    torch.testing.assert_close(rows, want)
+    logits = torch.tensor([[[[-3.0, 0.0], [3.0, 3.0]]]])  # (E=1, B=1, N=2, H=2)
+    cost = classifier_cost(logits, terminal_weight=2.0)
+    assert cost.shape == (1, 2) and cost[0, 1] < cost[0, 0]
+    capped = classifier_cost(torch.tensor([[[[9.0], [5.0], [-20.0]]]]), terminal_weight=1.0, how="logit")
+    torch.testing.assert_close(capped, torch.tensor([[-5.0, -5.0, 20.0]]))
+    with pytest.raises(ValueError, match="classifier cost 'prob' is not one of"):
+        classifier_cost(logits, 1.0, how="prob")
+    with pytest.raises(ValueError, match="need examples for 2 tasks"):
+        fit_goal_classifiers(clf, starts[:1], goals[:1], play_a, play_b, steps=1)
+
+
+def test_planner_with_a_classifier_goal_moves_the_hand_where_the_examples_have_it(fitted, tmp_path):
+    """Examples of "the hand moved by +8 cm in x and -8 cm in y": the plan heads that way, with no goal state."""
+    from lerobot_lfp.policies.mpc.goal_classifier import GoalClassifiers, fit_goal_classifiers
+    from lerobot_lfp.policies.mpc.modeling_mpc import MPCPolicy
+
+    policy, _, batch, meta = fitted
+    std = torch.as_tensor(meta.stats["observation.state"]["std"], dtype=torch.float32)
+    offset = torch.tensor([0.08, -0.08, 0.0])
+    state, raw = batch["observation.state"][:, 0], batch["observation.ee_pose"][:, 0]
+    starts = state[None, :20].clone()
+    goals = starts.clone()
+    goals[..., :3] += offset / std[:3]
+    later = batch["observation.state"][:, -1]
+    torch.manual_seed(0)
+    clf = GoalClassifiers(1, policy.config.state_dim, 64)
+    clf.used.copy_((policy.cost_weight > 0).float())
+    fit_goal_classifiers(clf, starts, goals, state, later, steps=300)
+    policy.config.goal, policy.config.goal_tasks = "classifier", ["reach"]
+    try:
+        policy.attach_goal_classifiers(clf)
+        policy.generator = torch.Generator().manual_seed(0)
+        policy.config.num_iterations, policy.config.num_samples = 6, 256
+        rows = slice(30, 34)  # starts the classifier never saw
+        obs = {"observation.state": torch.stack([state[rows], state[rows]], 1),  # the goal slot: ignored
+               "observation.ee_pose": torch.stack([raw[rows], raw[rows]], 1), "task": ["reach"] * 4}
+        moves = []
+        for _ in range(3):  # three planning steps, each executed as if the hand got there
+            action = policy.select_action(obs)
+            moves.append(action[:, :3] - raw[rows, :3])
+        total = torch.stack(moves).mean(0)
+        cos = torch.nn.functional.cosine_similarity(total, offset.expand_as(total), dim=-1)
+        assert (cos > 0.5).all(), (total, cos)
+        with pytest.raises(ValueError, match=r"no goal classifier for task\(s\) \['open_drawer'\]"):
+            policy.reset()
+            policy.select_action({**obs, "task": ["open_drawer"] * 4})
+        policy.save_pretrained(tmp_path)
+        loaded = MPCPolicy.from_pretrained(tmp_path)
+        assert loaded.config.goal == "classifier" and loaded.config.goal_tasks == ["reach"]
+        torch.testing.assert_close(loaded.goal_classifiers.out.weight, clf.out.weight)
+        torch.testing.assert_close(loaded.goal_classifiers.used, clf.used)
+    finally:
+        policy.config.goal, policy.config.goal_tasks, policy.goal_classifiers = "state", None, None
+        policy.config.num_iterations, policy.config.num_samples = SMALL.get("num_iterations", 3), SMALL["num_samples"]
+        policy.reset()

@@ -227,3 +227,78 @@ def test_perception_encoder_shapes() -> None:
     assert state_only.output_dim == 64
     assert state_only(torch.randn(4, 10)).shape == (4, 64)
     assert state_only(torch.randn(4, 5, 10), {}).shape == (4, 5, 64)
+
+
+# ----- the chunk-wide Gaussian mixture (action_head="gmm") -----------------------------------------------------
+def test_gaussian_mixture_log_prob_matches_torch_distributions_and_masks() -> None:
+    from lerobot_lfp.policies.common.gaussian_mixture import GaussianMixtureParams, gaussian_mixture_log_prob
+
+    g = torch.Generator().manual_seed(0)
+    logits, means = torch.randn(4, 3, generator=g), torch.randn(4, 3, 6, generator=g)
+    log_stds = 0.3 * torch.randn(4, 3, 6, generator=g)
+    x = torch.randn(4, 6, generator=g)
+    ref = torch.distributions.MixtureSameFamily(
+        torch.distributions.Categorical(logits=logits),
+        torch.distributions.Independent(torch.distributions.Normal(means, log_stds.exp()), 1))
+    params = GaussianMixtureParams(logits, means, log_stds)
+    torch.testing.assert_close(gaussian_mixture_log_prob(params, x), ref.log_prob(x))
+    mask = torch.tensor([True] * 4 + [False] * 2).expand(4, 6)
+    moved = x.clone()
+    moved[:, 4:] += 100.0  # masked entries: any value gives the same density
+    torch.testing.assert_close(gaussian_mixture_log_prob(params, moved, mask),
+                               gaussian_mixture_log_prob(params, x, mask))
+    marginal = torch.distributions.MixtureSameFamily(
+        torch.distributions.Categorical(logits=logits),
+        torch.distributions.Independent(torch.distributions.Normal(means[..., :4], log_stds[..., :4].exp()), 1))
+    torch.testing.assert_close(gaussian_mixture_log_prob(params, x, mask), marginal.log_prob(x[:, :4]))
+    with pytest.raises(ValueError, match="targets have shape"):
+        gaussian_mixture_log_prob(params, torch.zeros(4, 5))
+
+
+def test_gaussian_mixture_choice_and_errors() -> None:
+    from lerobot_lfp.policies.common.gaussian_mixture import (
+        GaussianMixtureHead,
+        GaussianMixtureParams,
+        choose_component_mean,
+    )
+
+    means = torch.arange(12.0).view(1, 3, 4)
+    params = GaussianMixtureParams(torch.tensor([[0.0, 5.0, 1.0]]), means, torch.zeros(1, 3, 4))
+    torch.testing.assert_close(choose_component_mean(params, "mode"), means[:, 1])
+    one_hot = GaussianMixtureParams(torch.tensor([[-1e9, -1e9, 0.0]]), means, torch.zeros(1, 3, 4))
+    torch.testing.assert_close(choose_component_mean(one_hot, "sample"), means[:, 2])
+    with pytest.raises(ValueError, match="'mean' is not 'mode' or 'sample'"):
+        choose_component_mean(params, "mean")
+    with pytest.raises(ValueError, match="temperature must be > 0"):
+        choose_component_mean(params, "sample", temperature=0.0)
+    head = GaussianMixtureHead(8, 4, 3, min_std=0.05)
+    out = head(torch.randn(2, 5, 8))
+    assert out.logits.shape == (2, 5, 3) and out.means.shape == out.log_stds.shape == (2, 5, 3, 4)
+    assert bool((out.log_stds.exp() >= 0.05).all())
+    with pytest.raises(ValueError, match="min_std must be > 0, got 0"):
+        GaussianMixtureHead(8, 4, 3, min_std=0)
+
+
+def test_gaussian_mixture_keeps_two_modes_that_mse_averages() -> None:
+    """One input, targets +1 or -1 at random: the mixture's likeliest mean lands on a mode, MSE's output on 0."""
+    from lerobot_lfp.policies.common.gaussian_mixture import (
+        GaussianMixtureHead,
+        choose_component_mean,
+        gaussian_mixture_log_prob,
+    )
+
+    torch.manual_seed(0)
+    head = GaussianMixtureHead(4, 2, 2, min_std=0.01)
+    mse = torch.nn.Linear(4, 2)
+    opt = torch.optim.Adam([*head.parameters(), *mse.parameters()], lr=0.05)
+    x = torch.ones(256, 4)
+    for _ in range(300):
+        y = torch.where(torch.rand(256, 1) < 0.5, -1.0, 1.0).expand(256, 2)
+        loss = -gaussian_mixture_log_prob(head(x), y).mean() + ((mse(x) - y) ** 2).mean()
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    with torch.no_grad():
+        chosen = choose_component_mean(head(x[:1]), "mode")
+        assert float((chosen.abs() - 1).abs().max()) < 0.05, chosen
+        assert float(mse(x[:1]).abs().max()) < 0.2

@@ -342,3 +342,60 @@ def test_lmp_plan_sampling_mean_takes_the_proposals_mean(play_root):
     assert not torch.equal(policy.last_plan["z"], policy.last_plan["mean"])
     with pytest.raises(ValueError, match="plan_sampling 'median' is not one of"):
         PreTrainedConfig.get_choice_class("lmp")(plan_sampling="median")
+
+
+def test_gmm_head_trains_ignores_actions_past_the_goal_and_decodes_a_component(play_root, tmp_path):
+    """action_head=gmm: chunk targets past kappa leave the loss alone, a few windows are fitted, the run-time chunk
+    is one component's mean (mode: the same on every call), and it survives save / load."""
+    torch.manual_seed(0)
+    policy, ds = _policy("gcbc", play_root, "t/play", action_head="gmm", gmm_components=3, chunk_size=4,
+                         n_action_steps=4, kappa_low=16, kappa_high=16, min_goal_offset=0,
+                         window_sampling="uniform", loss_steps=0, policy_network="mlp", policy_mlp_dims=[64, 64],
+                         goal_state_difference=True, action_sampling="mode")
+    batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
+    loss, _ = policy.forward(batch)
+    changed = {k: (v.clone() if isinstance(v, torch.Tensor) else v) for k, v in batch.items()}
+    changed["action"][:, 16] += 0.3  # frame 16 is past every window's goal (kappa 16): no chunk reaches it
+    torch.testing.assert_close(policy.forward(changed)[0], loss)
+    changed["action"][:, 14] += 0.3
+    assert not torch.allclose(policy.forward(changed)[0], loss)
+    optimizer = torch.optim.Adam(policy.parameters(), lr=1e-3)
+    first = _eval_nll(policy, batch)
+    for _ in range(300):
+        loss, _ = policy.forward(batch)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    assert _eval_nll(policy, batch) < first - 3.0  # per action entry, in nats
+    pre, post = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
+    obs = {"observation.state": ds[5]["observation.state"][None],
+           "observation.robot_state": {"goal_state": ds[40]["observation.state"][None]}, "task": ["play"]}
+    policy.eval()
+    chunks = [policy.predict_action_chunk(pre(dict(obs))) for _ in range(2)]
+    assert chunks[0].shape == (1, 4, 8)
+    torch.testing.assert_close(chunks[0], chunks[1])
+    for thing in (policy, pre, post):
+        thing.save_pretrained(tmp_path)
+    loaded = type(policy).from_pretrained(tmp_path)
+    loaded.eval()
+    torch.testing.assert_close(loaded.predict_action_chunk(pre(dict(obs))), chunks[0])
+    with pytest.raises(ValueError, match="need gmm_components >= 1 and gmm_min_std > 0, got 0"):
+        PreTrainedConfig.get_choice_class("gcbc")(action_head="gmm", gmm_components=0)
+
+
+@pytest.mark.parametrize("steps", [500, 3000])
+def test_cosine_schedule_warms_up_and_ends_at_one_percent_whatever_the_run_length(steps):
+    cfg = PreTrainedConfig.get_choice_class("gcbc")(lr_schedule="cosine", lr_warmup_fraction=0.1)
+    assert PreTrainedConfig.get_choice_class("gcbc")().get_scheduler_preset() is None  # constant by default
+    opt = torch.optim.Adam([torch.nn.Parameter(torch.zeros(1))], lr=cfg.optimizer_lr)
+    schedule = cfg.get_scheduler_preset().build(opt, steps)
+    lrs = []
+    for _ in range(steps):
+        lrs.append(opt.param_groups[0]["lr"])
+        opt.step()
+        schedule.step()
+    peak = int(np.argmax(lrs))
+    assert abs(peak - steps // 10) <= 1 and lrs[peak] == pytest.approx(cfg.optimizer_lr, rel=0.02)
+    assert lrs[-1] == pytest.approx(0.01 * cfg.optimizer_lr, rel=0.05)
+    with pytest.raises(ValueError, match="lr_schedule 'step' is not one of"):
+        PreTrainedConfig.get_choice_class("gcbc")(lr_schedule="step")

@@ -12,15 +12,20 @@ from dataclasses import dataclass, field
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.configs.types import FeatureType, NormalizationMode
 from lerobot.optim.optimizers import AdamConfig
+from lerobot.optim.schedulers import CosineDecayWithWarmupSchedulerConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_lfp.data.scene_changes import check_window_sampling
 
-ACTION_HEADS = ("logistic_mixture", "mse")
+ACTION_HEADS = ("logistic_mixture", "mse", "gmm")
 ACTION_SAMPLING = ("sample", "mode")
 ACTION_SPACES = ("absolute", "relative")
 GRIPPER_HEADS = ("binary", "continuous")
 POLICY_NETWORKS = ("rnn", "mlp")
+
+
+LR_SCHEDULES = ("constant", "cosine")
+_SCHEDULE_STEPS = 10**9  # longer than any run, so LeRobot's auto-scaling stretches the schedule over the actual run
 
 
 class WindowHooks:
@@ -48,8 +53,15 @@ class WindowHooks:
         return AdamConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay,
                           grad_clip_norm=self.optimizer_grad_clip_norm)
 
-    def get_scheduler_preset(self) -> None:
-        return None
+    def get_scheduler_preset(self) -> CosineDecayWithWarmupSchedulerConfig | None:
+        """`lr_schedule="cosine"`: warm up over the first `lr_warmup_fraction` of the run, then decay to 1% of
+        `optimizer_lr` at its last step, however many steps it has (LeRobot's scheduler fits a schedule longer than
+        the run into the run; this one is made longer than any run)."""
+        if getattr(self, "lr_schedule", "constant") == "constant":
+            return None
+        return CosineDecayWithWarmupSchedulerConfig(
+            num_warmup_steps=round(self.lr_warmup_fraction * _SCHEDULE_STEPS), num_decay_steps=_SCHEDULE_STEPS,
+            peak_lr=self.optimizer_lr, decay_lr=0.01 * self.optimizer_lr)
 
     @property
     def state_dim(self) -> int:
@@ -101,17 +113,21 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     # Gripper: a separate open/closed logit with binary cross-entropy ("binary"), or one more continuous
     # dimension of the action head ("continuous", the paper).
     gripper_head: str = "binary"
-    # Continuous head: a deterministic MSE head, or the paper's PixelCNN++-style discretized logistic mixture.
+    # Continuous head: a deterministic MSE head, the paper's PixelCNN++-style discretized logistic mixture, or
+    # "gmm", a mixture of `gmm_components` diagonal Gaussians over each whole chunk (robomimic's GMM head; at run
+    # time `action_sampling` "mode" takes the likeliest component's mean, "sample" draws a component by weight).
     # The defaults (relative, binary gripper, MSE) won the validation trials of results/recipe/ for lmp and
     # gcbc; bc and mtbc default to absolute actions, which won theirs. configs/*_paper.json keep the paper's.
     action_head: str = "mse"
     num_mixtures: int = 10
     num_bins: int = 256
     action_sampling: str = "sample"
-    sampling_temperature: float = 1.0  # "sample": divides the mixture's logits, multiplies its scales
+    sampling_temperature: float = 1.0  # "sample": divides the logits (the logistic mixture: multiplies its scales)
     mixture_init_log_scale: float = 0.0  # each component's starting log scale on [-1, 1] (PixelCNN++: 0)
     mixture_init_mean_spread: float = 0.8  # starting component means evenly over (-spread, spread)
     mixture_log_scale_min: float = -7.0  # the scale floor
+    gmm_components: int = 5
+    gmm_min_std: float = 0.01  # floor of each component's std, in the head's target units (relative: x scale)
     # Weight of the continuous head's loss against the gripper's cross-entropy (1: as they come).
     continuous_loss_weight: float = 1.0
     # Gaussian noise added to the normalised state while training (calvin_agent uses 0.01).
@@ -129,6 +145,9 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     optimizer_lr: float = 2e-4
     optimizer_weight_decay: float = 0.0
     optimizer_grad_clip_norm: float = 10.0
+    # Learning rate over the run: "constant", or "cosine" (warm-up, then decay to 1% at the last step).
+    lr_schedule: str = "constant"
+    lr_warmup_fraction: float = 0.02
     push_to_hub: bool = False  # LeRobot's default True would force --policy.repo_id on every run
     # LeRobot 0.6's PreTrainedConfig has this field and writes it into every config.json; declared here (a no-op on
     # 0.6) so that 0.4.4 loads a checkpoint saved by 0.6 (tests/test_cross_version.py).
@@ -178,6 +197,13 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
             # The policy turns raw absolute actions into offsets itself (`action_codec`), so the normalizer
             # must leave actions in metres: the codec's fixed scales replace min-max.
             self.normalization_mapping = {**self.normalization_mapping, "ACTION": NormalizationMode.IDENTITY}
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise ValueError(f"lr_schedule {self.lr_schedule!r} is not one of {LR_SCHEDULES}")
+        if not 0 <= self.lr_warmup_fraction < 1:
+            raise ValueError(f"lr_warmup_fraction must be in [0, 1), got {self.lr_warmup_fraction}")
+        if self.gmm_components < 1 or not self.gmm_min_std > 0:
+            raise ValueError(f"need gmm_components >= 1 and gmm_min_std > 0, got {self.gmm_components}, "
+                             f"{self.gmm_min_std}")
         if self.num_bins < 2 or self.num_mixtures < 1:
             raise ValueError(f"need num_bins >= 2 and num_mixtures >= 1, got {self.num_bins}, {self.num_mixtures}")
 

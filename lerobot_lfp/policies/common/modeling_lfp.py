@@ -26,6 +26,11 @@ from lerobot_lfp.data.scene_changes import object_thresholds, scene_change_horiz
 from lerobot_lfp.policies.common.action_codec import ActionCodec
 from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
 from lerobot_lfp.policies.common.encoders import MLP, PerceptionEncoder
+from lerobot_lfp.policies.common.gaussian_mixture import (
+    GaussianMixtureHead,
+    choose_component_mean,
+    gaussian_mixture_log_prob,
+)
 from lerobot_lfp.policies.common.logistic_mixture import (
     LogisticMixtureHead,
     discretized_logistic_mixture_log_prob,
@@ -182,6 +187,8 @@ class SequencePolicyNet(nn.Module):
                                             log_scale_min=config.mixture_log_scale_min,
                                             init_log_scale=config.mixture_init_log_scale,
                                             init_mean_spread=config.mixture_init_mean_spread)
+        elif config.action_head == "gmm":
+            self.head = GaussianMixtureHead(width, c, config.gmm_components, config.gmm_min_std)
         else:
             self.head = nn.Linear(width, c)
         self.gripper_head = nn.Linear(width, config.chunk_size) if self.codec.binary_gripper else None
@@ -315,7 +322,7 @@ class LfpPolicy(PreTrainedPolicy):
         difference = gather_frame(state, kappa - 1)[:, None] - step_state if self.net.use_difference else None
         hidden, _ = self.net.rnn(self.net.policy_step_inputs(features, goal, z, task, difference))
         continuous, gripper, in_chunk = self._chunk_targets(actions, batch.get(EE_POSE), valid, kappa, steps)
-        nll = self.config.continuous_loss_weight * self._action_nll(hidden, continuous)  # (B, T, H)
+        nll = self.config.continuous_loss_weight * self._action_nll(hidden, continuous, in_chunk)  # (B, T, H)
         accuracy = None
         if gripper is not None:
             logit = self.net.gripper_head(hidden)  # (B, T, H)
@@ -515,9 +522,18 @@ class LfpPolicy(PreTrainedPolicy):
             raise ValueError(f"unknown task(s) {unknown}; this policy knows {names}")
         return torch.tensor([names.index(t) for t in tasks], device=device)
 
-    def _action_nll(self, hidden: Tensor, targets: Tensor) -> Tensor:
-        """(B, K, H) loss of the continuous head against the codec's chunk targets (B, K, H, c)."""
+    def _action_nll(self, hidden: Tensor, targets: Tensor, in_chunk: Tensor) -> Tensor:
+        """(B, K, H) loss of the continuous head against the codec's chunk targets (B, K, H, c).
+
+        The Gaussian mixture scores a chunk as one vector (its entries outside the window, `in_chunk` False, left
+        out); its negative log density per scored entry is spread evenly over them.
+        """
         shape = targets.shape
+        if self.config.action_head == "gmm":
+            entries = in_chunk[..., None].expand(shape)
+            log_prob = gaussian_mixture_log_prob(self.net.head(hidden), targets.flatten(-2), entries.flatten(-2))
+            per_entry = -log_prob / in_chunk.sum(-1).clamp(min=1)
+            return per_entry[..., None].expand(shape[:-1])
         if self.config.action_head == "logistic_mixture":
             params = self.net.head(hidden)
             log_prob = discretized_logistic_mixture_log_prob(params, targets.flatten(-2), self.config.num_bins)
@@ -527,7 +543,10 @@ class LfpPolicy(PreTrainedPolicy):
     def _decode(self, hidden: Tensor, ee_pose: Tensor | None) -> Tensor:
         """hidden (B, 1, hidden) and the current pose (B, 1, 7) -> the chunk's actions (B, chunk_size, A)."""
         b, h = hidden.shape[0], self.config.chunk_size
-        if self.config.action_head != "logistic_mixture":
+        if self.config.action_head == "gmm":
+            continuous = choose_component_mean(self.net.head(hidden), self.config.action_sampling,
+                                               self.config.sampling_temperature)
+        elif self.config.action_head != "logistic_mixture":
             continuous = self.net.head(hidden)
         else:
             params = self.net.head(hidden)

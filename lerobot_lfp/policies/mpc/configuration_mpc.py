@@ -35,6 +35,7 @@ DEFAULT_COST_WEIGHTS = {"ee_x": 30.0, "ee_y": 30.0, "ee_z": 30.0, "block_x": 3.0
 # (on held-out play the networks predicted joint5 and joint7 worse than "no change").
 DEFAULT_MODEL_LOSS_WEIGHTS = {"button_": 0.0, "joint": 0.0, "ee_q": 0.1}
 PLANNERS = ("cem",)
+GOALS = ("state", "classifier")
 
 
 @PreTrainedConfig.register_subclass("mpc")
@@ -63,6 +64,13 @@ class MPCConfig(WindowHooks, PreTrainedConfig):
     # with the last step counted `terminal_weight` times; the ensemble's members' costs are averaged.
     cost_weights: dict[str, float] = field(default_factory=lambda: dict(DEFAULT_COST_WEIGHTS))
     terminal_weight: float = 5.0
+    # What the planner steers toward: "state", the goal state the env gives (the cost above); or "classifier", the
+    # predicted success of per-task classifiers fitted from a few examples of success (`lerobot-lfp
+    # goal-classifiers`, which fills `goal_tasks`; the env's task name picks the classifier).
+    goal: str = "state"
+    goal_tasks: list[str] | None = None
+    goal_classifier_hidden_dim: int = 64
+    goal_classifier_cost: str = "log_prob"  # per planned state: -log p(success), or "logit": -min(logit, 5)
     # observation.state's names, which the weights above are resolved against: filled from the dataset when the
     # policy is made, and saved with it, so a saved policy takes new weights (`--policy.cost_weights=...`).
     state_names: list[str] | None = None
@@ -104,6 +112,15 @@ class MPCConfig(WindowHooks, PreTrainedConfig):
         negative = {k: v for k, v in {**self.cost_weights, **self.model_loss_weights}.items() if v < 0}
         if negative or self.terminal_weight < 0:
             raise ValueError(f"cost weights must be >= 0, got {negative or {'terminal_weight': self.terminal_weight}}")
+        if self.goal not in GOALS:
+            raise ValueError(f"goal {self.goal!r} is not one of {GOALS}")
+        if self.goal == "classifier" and not self.goal_tasks:
+            raise ValueError("goal='classifier' needs fitted classifiers: run `lerobot-lfp goal-classifiers "
+                             "--policy-path <trained mpc> --output-dir <dir>` and use the policy it writes")
+        if self.goal_classifier_cost not in ("log_prob", "logit"):
+            raise ValueError(f"goal_classifier_cost {self.goal_classifier_cost!r} is not 'log_prob' or 'logit'")
+        if self.goal_classifier_hidden_dim < 1:
+            raise ValueError(f"goal_classifier_hidden_dim must be >= 1, got {self.goal_classifier_hidden_dim}")
         if self.image_keys:
             raise ValueError(f"mpc plans on observation.state only; got image_keys={self.image_keys}")
 

@@ -20,6 +20,7 @@ from lerobot_lfp.policies.common.processor_lfp import EE_POSE
 from lerobot_lfp.policies.mpc.configuration_mpc import MPCConfig
 from lerobot_lfp.policies.mpc.cost import goal_cost, state_weights
 from lerobot_lfp.policies.mpc.dynamics import EnsembleDynamics
+from lerobot_lfp.policies.mpc.goal_classifier import GoalClassifiers, classifier_cost
 from lerobot_lfp.policies.mpc.planner import cem_plan, shift
 
 MODEL_ACTION_DIM = 7  # the codec's relative action: position offset, rotation vector, gripper in [-1, 1]
@@ -60,6 +61,9 @@ class MPCPolicy(PreTrainedPolicy):
         self.register_buffer("loss_weight", state_weights(config.state_names, config.model_loss_weights, default=1.0),
                              persistent=False)
         self.model.predicted.copy_((self.loss_weight > 0).float())
+        self.goal_classifiers = (GoalClassifiers(len(config.goal_tasks), config.state_dim,
+                                                 config.goal_classifier_hidden_dim)
+                                 if config.goal == "classifier" else None)
         self.generator: torch.Generator | None = None
         self.reset()
 
@@ -72,6 +76,8 @@ class MPCPolicy(PreTrainedPolicy):
         self._queue: Tensor | None = None  # (B, n, 5): planned actions not executed yet
         self._queue_pos = 0
         self._goal: Tensor | None = None
+        self._task: Tensor | None = None  # (B,) goal=classifier: each row's task index
+        self._start: Tensor | None = None  # (B, D) goal=classifier: the state when the row's task was given
 
     def forward(self, batch: dict[str, Tensor], reduction: str = "mean") -> tuple[Tensor, dict]:
         errors, mask = self._rollout_errors(batch)
@@ -109,6 +115,12 @@ class MPCPolicy(PreTrainedPolicy):
         self.eval()
         current, goal, ee_pose = self._inputs(batch)
         changed = self._goal is None or self._goal.shape != goal.shape or bool((self._goal - goal).abs().max() > 1e-6)
+        if self.goal_classifiers is not None:
+            task = self._task_indices(batch, current.shape[0], current.device)
+            new = self._task is None or self._task.shape != task.shape or bool((self._task != task).any())
+            if new or changed:
+                self._start = current.clone()  # the task's classifier judges changes from here
+            self._task, changed = task, changed or new
         if changed:
             self._plan = None  # a new goal (a chain's next one): the old plan's warm start is for the old goal
         self._goal = goal
@@ -145,12 +157,24 @@ class MPCPolicy(PreTrainedPolicy):
             start = current[:, None].expand(-1, n, -1).reshape(b * n, -1)
             predicted = self.model.rollout(start, planned_to_model(candidates).reshape(b * n, cfg.horizon, -1))
             predicted = predicted.view(cfg.ensemble_size, b, n, cfg.horizon, -1)
-            return goal_cost(predicted, goal, self.cost_weight, cfg.terminal_weight)
+            if self.goal_classifiers is None:
+                return goal_cost(predicted, goal, self.cost_weight, cfg.terminal_weight)
+            logits = self.goal_classifiers.task_logits(self._task, self._start, predicted.transpose(0, 1))
+            return classifier_cost(logits.transpose(0, 1), cfg.terminal_weight, cfg.goal_classifier_cost)
 
         best, mean = cem_plan(cost, self._plan, cfg.initial_std, cfg.num_iterations, cfg.num_samples,
                               cfg.num_elites, cfg.min_std, self.generator)
         self._plan = shift(mean, cfg.n_action_steps)
         return best
+
+    def attach_goal_classifiers(self, classifiers: GoalClassifiers) -> None:
+        """Plan toward these fitted classifiers from now on (`config.goal` and `goal_tasks` must say so)."""
+        cfg = self.config
+        if cfg.goal != "classifier" or not cfg.goal_tasks or len(cfg.goal_tasks) != classifiers.num_tasks:
+            raise ValueError(f"set goal='classifier' and one goal_tasks name per classifier first; got goal="
+                             f"{cfg.goal!r}, goal_tasks={cfg.goal_tasks}, {classifiers.num_tasks} classifiers")
+        self.goal_classifiers = classifiers
+        self.reset()
 
     def generate_model_card(self, dataset_repo_id: str, model_type: str, license: str | None,
                             tags: list[str] | None):
@@ -180,6 +204,18 @@ class MPCPolicy(PreTrainedPolicy):
         valid = torch.ones_like(errors, dtype=torch.bool) if pad is None else ~pad[:, 1 : h + 1]
         valid = valid & ~batch.get(f"{ACTION}_is_pad", torch.zeros_like(valid, dtype=torch.bool))[:, :h]
         return errors, valid.float()
+
+    def _task_indices(self, batch: dict, b: int, device: torch.device) -> Tensor:
+        tasks = batch.get("task")
+        if tasks is None:
+            raise ValueError("goal='classifier' picks each episode's classifier by its task, but the batch has no "
+                             "'task'")
+        tasks = [tasks] * b if isinstance(tasks, str) else list(tasks)
+        names = list(self.config.goal_tasks)
+        unknown = sorted({t for t in tasks if t not in names})
+        if unknown:
+            raise ValueError(f"no goal classifier for task(s) {unknown}; this policy has classifiers for {names}")
+        return torch.tensor([names.index(t) for t in tasks], device=device)
 
     def _check_trained(self) -> None:
         if not bool(self.model.change_scale.any()):

@@ -1,0 +1,70 @@
+"""Where a policy takes the hand on one task's seeded cases, against where the goal has it.
+
+Per case: success, steps, the hand's start, its closest approach to the goal's hand position (distance, step, hand
+position and the command the policy gave there) and the last command (position, quaternion, gripper). It separates a
+hand that is held back (commands on target, hand short) from one sent to the wrong place (commands short), and shows
+turns no press needs (results/recipe/README.md, sixth session). Usage:
+
+    .venv/bin/python benchmarks/reach_trace.py outputs/long/lmp/checkpoints/015000/pretrained_model \
+        --task push_red_button --cases 20
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+import torch
+from lerobot.envs.factory import make_env_pre_post_processors
+from lerobot.envs.utils import add_envs_task, preprocess_observation
+from lerobot.utils.random_utils import set_seed
+
+from lerobot_lfp.envs.configuration_playground import PlaygroundEnvConfig
+from lerobot_lfp.evaluation.runner import load_policy, make_task_env
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("checkpoint")
+    ap.add_argument("--task", default="push_red_button")
+    ap.add_argument("--cases", type=int, default=20)
+    ap.add_argument("--split", default="test")
+    args = ap.parse_args()
+    torch.set_num_threads(1)
+    loaded = load_policy(args.checkpoint, device="cpu")
+    cfg = PlaygroundEnvConfig(task=args.task, cameras=[], split=args.split)
+    env_pre, env_post = make_env_pre_post_processors(env_cfg=cfg, policy_cfg=loaded.config)
+    venv = make_task_env(cfg, args.task, 1)
+    scene = venv.envs[0].unwrapped.scene
+    wins = 0
+    for seed in range(args.cases):
+        set_seed(0)
+        loaded.policy.reset()
+        obs, _ = venv.reset(seed=[seed])
+        goal = obs["robot_state"]["goal_state"][0][:3].copy()
+        hands, commands, win = [], [], False
+        for _ in range(cfg.episode_length):
+            hands.append(scene.observation_state()[:3].copy())
+            batch = loaded.preprocessor(env_pre(add_envs_task(venv, preprocess_observation(obs))))
+            with torch.inference_mode():
+                action = loaded.policy.select_action(batch)
+            action = env_post({"action": loaded.postprocessor(action)})["action"].cpu().numpy()
+            commands.append(action[0].copy())
+            obs, reward, terminated, truncated, _ = venv.step(action)
+            if terminated[0] or truncated[0]:
+                win = bool(reward[0] > 0)
+                break
+        hands, commands = np.array(hands), np.array(commands)
+        d = np.linalg.norm(hands - goal, axis=1)
+        i = int(d.argmin())
+        wins += win
+        r = lambda x: np.round(np.asarray(x, dtype=np.float64), 3).tolist()  # noqa: E731
+        print(f"case {seed}: success={win} steps={len(hands)} goal_hand={r(goal)} start={r(hands[0])} "
+              f"closest={d[i]:.3f} at step {i} hand={r(hands[i])} command={r(commands[i, :3])} "
+              f"last_command={r(commands[-1])}",
+              flush=True)
+    print(f"{args.task}: {wins}/{args.cases} {args.split} cases solved")
+
+
+if __name__ == "__main__":
+    main()
