@@ -58,6 +58,9 @@ def build_parser() -> argparse.ArgumentParser:
     from lerobot_lfp.policies.mpc.fit_goal_classifiers import add_parser as add_goal_classifiers
 
     add_goal_classifiers(sub)
+    from lerobot_lfp.policies.mpc.refit import add_parser as add_mpc_refit
+
+    add_mpc_refit(sub)
     render = sub.add_parser("render", help="a picture of the desk and a video of expert rollouts")
     render.add_argument("--out", type=Path, required=True)
     render.add_argument("--tasks", default="open_drawer,push_red_button,put_in_shelf,rotate_left")
@@ -243,6 +246,10 @@ def main(argv: list[str] | None = None) -> int:
             from lerobot_lfp.policies.mpc.fit_goal_classifiers import run as fit_goal_classifiers
 
             return fit_goal_classifiers(args)
+        elif args.command == "mpc-refit":
+            from lerobot_lfp.policies.mpc.refit import run as mpc_refit
+
+            return mpc_refit(args)
     except (ValueError, FileExistsError, FileNotFoundError) as e:
         print(f"lerobot-lfp: error: {e}", file=sys.stderr)
         return 2

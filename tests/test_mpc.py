@@ -162,6 +162,35 @@ def test_lerobot_train_then_lerobot_eval_on_the_playground(play_root, tmp_path, 
     proc = subprocess.run(ev, capture_output=True, text=True, env=subprocess_env, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert json.loads((tmp_path / "eval_classifier" / "eval_info.json").read_text())["overall"]["n_episodes"] == 1
+    # The collect-refit loop: one round of planning on a train-split case, appended, refitted, scored again.
+    refit = [str(bin_dir / "lerobot-lfp"), "mpc-refit", f"--policy-path={model}", f"--output-dir={tmp_path / 'refit'}",
+             "--rounds=1", "--tasks=push_red_button", "--collect-cases=1", "--val-cases=1", "--refit-steps=5",
+             "--batch-size=8"]
+    proc = subprocess.run(refit, capture_output=True, text=True, env=subprocess_env, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    rounds = [json.loads(line) for line in (tmp_path / "refit" / "rounds.jsonl").read_text().splitlines()]
+    assert [r["round"] for r in rounds] == [0, 1] and rounds[1]["collected_frames"] > 10
+    from safetensors.torch import load_file
+
+    before = load_file(str(model / "model.safetensors"))
+    after = load_file(str(tmp_path / "refit" / "pretrained_model" / "model.safetensors"))
+    assert not torch.equal(before["model.out.weight"], after["model.out.weight"])  # refitted
+
+
+def test_rollout_windows_are_consecutive_frames_of_one_episode_keyed_like_play():
+    import numpy as np
+
+    from lerobot_lfp.policies.mpc.refit import rollout_windows
+
+    episodes = [(np.arange(20, dtype=np.float32)[:, None].repeat(3, 1), np.arange(20, dtype=np.float32)[:, None]
+                 .repeat(8, 1) + 100), (np.zeros((3, 3), np.float32), np.zeros((3, 8), np.float32))]
+    like = {"observation.state": torch.zeros(4, 6, 3), "action": torch.zeros(4, 6, 8), "task": ["play"] * 4}
+    out = rollout_windows(episodes, 6, 4, np.random.default_rng(0), like)
+    s, a = out["observation.state"], out["action"]
+    assert s.shape == (4, 6, 3) and a.shape == (4, 6, 8) and not out["action_is_pad"].any()
+    assert (s[:, 1:, 0] - s[:, :-1, 0] == 1).all() and (a[..., 0] - s[..., 0] == 100).all()  # the 3-frame one never
+    with pytest.raises(ValueError, match="no collected episode has 30 frames"):
+        rollout_windows(episodes, 30, 4, np.random.default_rng(0), like)
 
 
 def test_a_saved_policy_takes_new_cost_weights(fitted, tmp_path):
