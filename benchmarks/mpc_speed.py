@@ -68,8 +68,8 @@ def main() -> None:
     t = ms_per_plan(make_policy(args.checkpoint))
     lines += [f"Defaults: **{t:.1f} ms** per planning step (target: at most 33 ms).", "",
               "| samples \\ horizon | 5 | 10 | 20 |", "|---|---|---|---|"]
-    for n in (64, 128, 256, 512):
-        row = [f"{ms_per_plan(make_policy(args.checkpoint, num_samples=n, horizon=h, num_elites=min(16, n))):.1f}"
+    for n in (64, 96, 128, 256, 512):
+        row = [f"{ms_per_plan(make_policy(args.checkpoint, num_samples=n, horizon=h, num_elites=max(1, n // 8))):.1f}"
                for h in (5, 10, 20)]
         lines.append(f"| {n} | " + " | ".join(row) + " |")
     members = [f"{m}: {ms_per_plan(make_policy(args.checkpoint, ensemble_size=m)):.1f} ms" for m in (1, 3, 5, 8)]

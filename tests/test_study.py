@@ -32,7 +32,7 @@ def test_smoke_preset_writes_every_artefact(smoke):
     out = base / "results"
     s = json.loads((out / "summary.json").read_text())
     assert s["preset"] == "smoke" and s["wall_time_s"] > 0
-    assert set(s["policies"]) == {"lmp", "gcbc", "bc", "mtbc", "lmp_paper", "gcbc_paper"}
+    assert set(s["policies"]) == {"lmp", "gcbc", "bc", "mtbc", "lmp_paper", "gcbc_paper", "mpc", "mpc_classifier"}
     for name, pol in s["policies"].items():
         assert list(pol["per_task"]) == list(TASKS), name
         assert all(0 <= v <= 1 for v in pol["per_task"].values())
@@ -52,6 +52,13 @@ def test_smoke_preset_writes_every_artefact(smoke):
                                                  ("grasp_lift", "grasp_upright", "grasp_flat", "put_in_shelf",
                                                   "pull_out_of_shelf", "rotate_left", "rotate_right"))
     assert {t["target"] for t in s["targets"]} >= {"LMP >= 85.5% over the 18 tasks", "play coverage >= 4x the demos'"}
+    assert set(s["mpc"]) == {"mpc", "mpc_classifier"}
+    for name in s["mpc"]:  # planning from the same play, toward goal states and toward 1-example classifiers
+        mpc = s["policies"][name]
+        assert list(mpc["per_task"]) == list(TASKS) and mpc["episodes"] == len(TASKS)
+        assert mpc["planning_ms_per_step"] > 0
+    assert json.loads((base / "work" / "train" / "mpc_classifier" / "config.json").read_text())["goal"] == "classifier"
+    assert "MPC (goal states) >= GCBC on the door, drawer and button tasks" in {t["target"] for t in s["targets"]}
     assert set(s["chains"]) == {"lmp", "gcbc", "mtbc"}
     for c in s["chains"].values():
         assert c["chains"] == 2 and 0 <= c["average_length"] <= 5 and len(c["lengths"]) == 2
@@ -66,7 +73,7 @@ def test_smoke_preset_writes_every_artefact(smoke):
     readme = (out / "README.md").read_text()
     for section in ("Success on the 18 tasks", "The paper's recipe at this budget", "Perturbed starts", "Play budget",
                     "Coverage", "Latent plan space", "Retrying", "Chains of five goals", "Targets",
-                    "lerobot-lfp reproduce --preset smoke"):
+                    "Planning from play (mpc)", "lerobot-lfp reproduce --preset smoke"):
         assert section in readme, section
     for f in FIGURES:
         assert f"({f})" in readme

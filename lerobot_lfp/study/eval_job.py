@@ -58,6 +58,8 @@ def run(spec: dict) -> dict:
         out["test"][f"{p:.2f}"] = {"report": r["report"], "retries": r.get("retries")}
         print(f"[{spec['name']}] test, perturbation {p:.2f} m: {100 * r['report']['average']['success']:.1f}%",
               flush=True)
+    if loaded.config.type == "mpc":  # planning's cost a control step, on this machine, one env
+        out["planning_ms_per_step"] = loaded.policy.planning_ms(spec["tasks"][0])
     out["eval_s"] = time.time() - t0
     return out
 

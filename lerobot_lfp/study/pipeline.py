@@ -68,8 +68,13 @@ class Study:
         evals += [self._eval_job("bc", [f"bc_{t}" for t in TASKS])]
         evals += [self._eval_job("ablation", ["lmp", *[f"lmp_{m:g}min" for m in p.ablation_minutes]])]
         evals += [self._chain_job(name) for name in p.chain_policies]
+        if p.mpc_goals:
+            trains.append(self._train("mpc", "mpc", "play"))
+            if "classifier" in p.mpc_goals:
+                trains.append(self._goal_classifier_job())
+            evals += [self._mpc_eval_job(goal) for goal in p.mpc_goals]
         # Longest first within each stage keeps both lanes busy to the end.
-        order = ["train_lmp", "train_gcbc", *[f"train_{t}_paper" for t in p.paper_recipe_policies],
+        order = ["train_lmp", "train_gcbc", "train_mpc", *[f"train_{t}_paper" for t in p.paper_recipe_policies],
                  *[f"train_lmp_{m:g}min" for m in p.ablation_minutes], "train_mtbc"]
         trains.sort(key=lambda j: order.index(j.name) if j.name in order else len(order))
         return jobs + trains + evals
@@ -144,6 +149,29 @@ class Study:
 
         return Job(f"eval_{name}", command, deps=[f"train_{r}" for r in runs])
 
+    def _goal_classifier_job(self) -> Job:
+        """`mpc` with 5-example success classifiers in place of goal states (`lerobot-lfp goal-classifiers`)."""
+        out = self.run_dir("mpc_classifier")
+        return Job("goals_mpc", lambda: [*CLI, "goal-classifiers", f"--policy-path={self._candidates('mpc')[-1]}",
+                                         f"--output-dir={out}", f"--examples={self.p.goal_examples}",
+                                         f"--seed={self.p.seed}"],
+                   deps=["train_mpc"], before=lambda: shutil.rmtree(out, True))
+
+    def _mpc_eval_job(self, goal: str) -> Job:
+        """mpc on the first `mpc_test_episodes_per_task` test cases, unperturbed, with its planning time a step."""
+        p = self.p
+        name = mpc_names([goal])[0]
+        spec_path, out = self.work / "eval" / f"{name}.spec.json", self.eval_out(name)
+
+        def command() -> list[str]:
+            model = self._candidates("mpc")[-1] if goal == "state" else str(self.run_dir(name))
+            spec = self._spec(name, list(TASKS), [model], [0.0], p.mpc_test_episodes_per_task)
+            spec_path.parent.mkdir(parents=True, exist_ok=True)
+            spec_path.write_text(json.dumps([spec], indent=2))
+            return [PY, "-m", "lerobot_lfp.study.eval_job", str(spec_path), str(out)]
+
+        return Job(f"eval_{name}", command, deps=["train_mpc" if goal == "state" else "goals_mpc"])
+
     def _chain_job(self, name: str) -> Job:
         """Chains of five goals for `name`, with the checkpoint its eval job chose on validation."""
         p = self.p
@@ -171,7 +199,10 @@ class Study:
         t0 = time.time()
         env = {"OMP_NUM_THREADS": str(self.p.threads_per_lane), "MKL_NUM_THREADS": str(self.p.threads_per_lane),
                "HF_HUB_OFFLINE": "1", "TQDM_DISABLE": "1", "PYTHONUNBUFFERED": "1"}
-        optional = {f"chains_{n}" for n in self.p.chain_policies}  # the report goes without them
+        # The report goes without these (a study run before they existed can still be reported).
+        optional = {f"chains_{n}" for n in self.p.chain_policies}
+        if self.p.mpc_goals:
+            optional |= {"train_mpc", "goals_mpc", *(f"eval_{n}" for n in mpc_names(self.p.mpc_goals))}
         if report_only:
             missing = [j.name for j in self.jobs() if j.name not in optional
                        and not (self.work / "markers" / f"{j.name}.done").exists()]
@@ -192,9 +223,15 @@ class Study:
         from lerobot_lfp.study.report import write_report
 
         names = ["lmp", "gcbc", "mtbc", "bc", "ablation", *[f"{t}_paper" for t in self.p.paper_recipe_policies]]
-        names += [n for n in sorted(optional) if self.eval_out(n).exists()]
+        names += [n for n in (*sorted(o for o in optional if o.startswith("chains_")), *mpc_names(self.p.mpc_goals))
+                  if self.eval_out(n).exists()]
         evals = {n: json.loads(self.eval_out(n).read_text()) for n in names}
         return write_report(self, evals, analysis, wall, command)
+
+
+def mpc_names(goals) -> list[str]:
+    """The study's names of the mpc evaluations: "mpc" (goal states), "mpc_<goal>" otherwise."""
+    return ["mpc" if g == "state" else f"mpc_{g}" for g in goals]
 
 
 def episodes_of_task(root: Path, task: str) -> list[int]:

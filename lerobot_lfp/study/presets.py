@@ -65,6 +65,12 @@ class Preset:
     paper_recipe_policies: tuple[str, ...] = ("lmp", "gcbc")  # also trained as <type>_paper with PAPER_RECIPE
     chain_policies: tuple[str, ...] = ("lmp", "gcbc", "mtbc")  # evaluated on chains of five goals (CALVIN's)
     test_chains: int = 100
+    # Planning from play (`mpc`, trained on the same play): "state" plans toward the goal states, "classifier" toward
+    # success classifiers fitted from `goal_examples` examples per task (train-split cases). Each plans for tens of
+    # ms a control step, so it is scored on the first `mpc_test_episodes_per_task` of the same test cases.
+    mpc_goals: tuple[str, ...] = ()
+    mpc_test_episodes_per_task: int = 5
+    goal_examples: int = 5
     seed: int = 1000
 
     def to_dict(self) -> dict:
@@ -74,22 +80,27 @@ class Preset:
 PRESETS = {
     "smoke": Preset(
         name="smoke", play_minutes=2, episode_minutes=1, demos_per_task=1, random_minutes=1,
-        steps={"lmp": 20, "gcbc": 20, "mtbc": 20, "bc": 10}, save_every={"lmp": 10, "gcbc": 10, "mtbc": 20, "bc": 10},
+        steps={"lmp": 20, "gcbc": 20, "mtbc": 20, "bc": 10, "mpc": 10},
+        save_every={"lmp": 10, "gcbc": 10, "mtbc": 20, "bc": 10, "mpc": 10},
         ablation_minutes=(1,), ablation_steps=10, val_episodes_per_task=1, test_episodes_per_task=1,
         perturbations=(0.0, 0.4), perturbed_episodes_per_task=1, episode_length=40, batch_size=8, test_chains=2,
-        eval_batch_size=1, tsne_windows=64, tsne_demos_per_task=1,
-        policy_overrides={t: ["--policy.rnn_hidden_dim=32", "--policy.state_hidden_dims=[32]"]
-                          for t in ("lmp", "gcbc", "bc", "mtbc")},
+        eval_batch_size=1, tsne_windows=64, tsne_demos_per_task=1, mpc_goals=("state", "classifier"),
+        mpc_test_episodes_per_task=1, goal_examples=1,
+        policy_overrides={**{t: ["--policy.rnn_hidden_dim=32", "--policy.state_hidden_dims=[32]"]
+                             for t in ("lmp", "gcbc", "bc", "mtbc")},
+                          "mpc": ["--policy.ensemble_size=2", "--policy.model_hidden_dims=[32]",
+                                  "--policy.num_samples=16", "--policy.num_elites=4"]},
     ),
     "state": Preset(
         name="state", play_minutes=180, episode_minutes=3, demos_per_task=100, random_minutes=60,
         # Fair budgets: gcbc as many steps as lmp (they differ only by the plan); mtbc as many as lmp on half the
         # data (90 min of demos vs 180 of play); each bc 2,000 (its validation trials' budget) on ~5 min of demos,
         # 10x lmp's steps per minute.
-        steps={"lmp": 7500, "gcbc": 7500, "mtbc": 7500, "bc": 2000},
-        save_every={"lmp": 1500, "gcbc": 1500, "mtbc": 1500, "bc": 500},
+        # mpc: 6,000 steps, the budget of results/mpc (26 min on one core); one checkpoint, nothing to select.
+        steps={"lmp": 7500, "gcbc": 7500, "mtbc": 7500, "bc": 2000, "mpc": 6000},
+        save_every={"lmp": 1500, "gcbc": 1500, "mtbc": 1500, "bc": 500, "mpc": 6000},
         ablation_minutes=(30, 60), ablation_steps=7500, val_episodes_per_task=2, test_episodes_per_task=20,
-        perturbations=(0.0, 0.1, 0.2, 0.3, 0.4), perturbed_episodes_per_task=10,
+        perturbations=(0.0, 0.1, 0.2, 0.3, 0.4), perturbed_episodes_per_task=10, mpc_goals=("state", "classifier"),
     ),
     "pixels": Preset(
         name="pixels", play_minutes=180, episode_minutes=3, demos_per_task=100, random_minutes=60,

@@ -14,6 +14,10 @@ from lerobot_lfp.study import plots
 from lerobot_lfp.study.presets import PAPER
 
 POLICIES = ("lmp", "gcbc", "bc", "mtbc")
+MPC_LABELS = {"mpc": "goal states", "mpc_classifier": "5-example classifiers"}
+# The tasks issue 11's target names: mpc with goal states at least matches GCBC on them.
+ARTICULATION_TASKS = ("open_sliding", "close_sliding", "open_drawer", "close_drawer", "push_red_button",
+                      "push_green_button", "push_blue_button")
 
 
 def _step(checkpoint: str) -> int | None:
@@ -40,7 +44,8 @@ def summarize(evals: dict, analysis: dict, study, wall: float, command: str) -> 
     p = study.p
     policies = {}
     paper_names = [f"{t}_paper" for t in getattr(p, "paper_recipe_policies", ()) if f"{t}_paper" in evals]
-    for name in (*POLICIES, *paper_names):
+    mpc = [n for n in MPC_LABELS if n in evals]
+    for name in (*POLICIES, *paper_names, *mpc):
         results = evals[name]
         keys = sorted({k for r in results for k in r["test"]}, key=float)
         main = _aggregate(results, f"{0.0:.2f}")
@@ -51,6 +56,8 @@ def summarize(evals: dict, analysis: dict, study, wall: float, command: str) -> 
             "checkpoint_steps": sorted({_step(r["checkpoint"]) for r in results if _step(r["checkpoint"])}),
             "validation": {r["name"]: r["validation"] for r in results if r["validation"]},
         }
+        if name in mpc:
+            policies[name]["planning_ms_per_step"] = results[0].get("planning_ms_per_step")
     demo_minutes = analysis["coverage"]["curves"]["demos"]["total_minutes"]
     ablation = {}
     for r in evals["ablation"]:
@@ -64,7 +71,7 @@ def summarize(evals: dict, analysis: dict, study, wall: float, command: str) -> 
     budget = {  # optimizer steps each policy got, and per minute of its own data (bc: one task's demos)
         n: {"steps": p.steps[n], "data_minutes": round(data_minutes["play" if n in ("lmp", "gcbc") else "demos"]
                                                        / (len(TASKS) if n == "bc" else 1), 2)}
-        for n in POLICIES}
+        for n in (*POLICIES, *(["mpc"] if mpc else []))}
     for b in budget.values():
         b["steps_per_data_minute"] = round(b["steps"] / max(b["data_minutes"], 1e-9), 1)
     cov = analysis["coverage"]["comparison"]
@@ -79,7 +86,7 @@ def summarize(evals: dict, analysis: dict, study, wall: float, command: str) -> 
         "coverage": cov, "retries": lmp_retries, "budget": budget, "paper_recipe": paper_names,
         "demo_reset_seconds": analysis["coverage"]["curves"].get("demos_with_resets", {}).get("reset_seconds"),
         "latents_skipped": analysis["latents"].get("skipped"),
-        "paper": PAPER,
+        "paper": PAPER, "mpc": mpc,
         "chains": {n.removeprefix("chains_"): evals[n]["chains"] for n in evals if n.startswith("chains_")},
     }
     summary["targets"] = targets(summary)
@@ -112,6 +119,11 @@ def targets(s: dict) -> list[dict]:
          "met": small is not None and small["average"] >= pol["bc"]["average"]},
         {"target": "(ambition) LMP >= 90%", "value": lmp, "met": lmp >= 0.90},
     ]
+    if "mpc" in pol:
+        mine = [pol["mpc"]["per_task"][t] for t in ARTICULATION_TASKS]
+        theirs = [pol["gcbc"]["per_task"][t] for t in ARTICULATION_TASKS]
+        out.append({"target": "MPC (goal states) >= GCBC on the door, drawer and button tasks",
+                    "value": sum(mine) / len(mine), "met": sum(mine) >= sum(theirs)})
     if "lmp" in chains:
         length = chains["lmp"]["average_length"]
         out += [{"target": "LMP's average chain length > 3.0", "value": length, "met": length > 3.0}]
@@ -220,6 +232,25 @@ def markdown(s: dict, files: dict[str, str]) -> str:
             ci = pol[name]["ci95"]
             L.append(f"| {base} | {_pct(pol[base]['average'])} | {_pct(pol[name]['average'])} "
                      f"({100 * ci[0]:.0f}-{100 * ci[1]:.0f}%) | {_pct(paper.get(base))} |")
+    mpc = s.get("mpc") or []
+    if mpc:
+        n_mpc = p["mpc_test_episodes_per_task"]
+        L += ["", "## Planning from play (mpc)", "",
+              "`mpc` (`policies/mpc`): an ensemble model of the desk fitted to the same play, a CEM planner "
+              "through it, steered by the goal state or by success classifiers fitted from "
+              f"{p['goal_examples']} examples per task (`lerobot-lfp goal-classifiers`). Planning costs tens of "
+              f"ms a control step, so mpc is scored on the first {n_mpc} of the {p['test_episodes_per_task']} "
+              "test cases per task; lmp and gcbc beside it are on all of them.", "",
+              "| task | " + " | ".join(f"mpc, {MPC_LABELS[n]}" for n in mpc) + " | lmp | gcbc |",
+              "|---|" + "---|" * (len(mpc) + 2)]
+        for t in TASKS:
+            L.append(f"| {t} | " + " | ".join(_pct(pol[n]["per_task"].get(t)) for n in (*mpc, "lmp", "gcbc")) + " |")
+        L.append("| **average** | " + " | ".join(
+            f"**{_pct(pol[n]['average'])}** ({100 * pol[n]['ci95'][0]:.0f}-{100 * pol[n]['ci95'][1]:.0f}%)"
+            for n in (*mpc, "lmp", "gcbc")) + " |")
+        L.append("| planning time a control step (one env, one core) | " + " | ".join(
+            f"{pol[n]['planning_ms_per_step']:.1f} ms" if pol[n].get("planning_ms_per_step") else "n/a"
+            for n in mpc) + " | - | - |")
     keys = sorted({k for n in POLICIES for k in pol[n]["perturbation"]}, key=float)
     L += ["", "## Perturbed starts (Fig. 6b)", "", f"![perturbation]({files['perturbation']})", "",
           f"{p['perturbed_episodes_per_task']} cases per task at each distance > 0.", "",

@@ -53,8 +53,10 @@ class MPCConfig(WindowHooks, PreTrainedConfig):
     # shifted by one step.
     planner: str = "cem"
     horizon: int = 10
-    num_samples: int = 128
-    num_elites: int = 16
+    # 96 / 12: as good as 128 / 16 on the validation trials (16 against 15 of 28 cases, results/mpc/README.md) and
+    # faster (the speed target: one planning step within 33 ms).
+    num_samples: int = 96
+    num_elites: int = 12
     num_iterations: int = 3
     initial_std: float = 0.6
     min_std: float = 0.05

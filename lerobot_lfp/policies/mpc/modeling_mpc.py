@@ -167,6 +167,30 @@ class MPCPolicy(PreTrainedPolicy):
         self._plan = shift(mean, cfg.n_action_steps)
         return best
 
+    @torch.no_grad()
+    def planning_ms(self, task: str = "", repeats: int = 20) -> float:
+        """Wall time of one planning step for one env (median of `repeats`, after 3 warm-up steps), in ms: what the
+        study reports beside mpc's success. Planner state is reset before and after."""
+        import statistics
+        import time
+
+        d = self.config.state_dim
+        pose = torch.tensor([[0.4, 0.0, 0.25, 0.0, 1.0, 0.0, 0.0]])
+        goal = torch.zeros(1, d)
+        goal[:, :3] = 0.5
+        batch = {OBS_STATE: torch.stack([torch.zeros(1, d), goal], 1), EE_POSE: pose,
+                 "task": [task or (self.config.goal_tasks or ["none"])[0]]}
+        self.reset()
+        times = []
+        for i in range(repeats + 3):
+            start = time.perf_counter()
+            self._queue = None  # the last plan used up: this call plans, as a control step with a new plan does
+            self.select_action(batch)
+            if i >= 3:
+                times.append(1000 * (time.perf_counter() - start))
+        self.reset()
+        return statistics.median(times)
+
     def attach_goal_classifiers(self, classifiers: GoalClassifiers) -> None:
         """Plan toward these fitted classifiers from now on (`config.goal` and `goal_tasks` must say so)."""
         cfg = self.config
