@@ -47,7 +47,8 @@ def test_smoke_preset_writes_every_artefact(smoke):
     assert all(cov["cells"][k] > 0 for k in ("play", "demos", "random"))
     assert s["demo_reset_seconds"] > 5  # a scripted reset of a random scene takes seconds, not nothing
     assert set(s["paper_recipe"]) == {"lmp_paper", "gcbc_paper"}
-    assert set(s["budget"]) == {"lmp", "gcbc", "bc", "mtbc"} and all(b["steps"] > 0 for b in s["budget"].values())
+    assert set(s["budget"]) == {"lmp", "gcbc", "bc", "mtbc", "mpc"}
+    assert all(b["steps"] > 0 for b in s["budget"].values())
     assert s["retries"]["grasp_rollouts"] == sum(t in s["policies"]["lmp"]["per_task"] for t in
                                                  ("grasp_lift", "grasp_upright", "grasp_flat", "put_in_shelf",
                                                   "pull_out_of_shelf", "rotate_left", "rotate_right"))

@@ -14,7 +14,7 @@ from lerobot_lfp.study import plots
 from lerobot_lfp.study.presets import PAPER
 
 POLICIES = ("lmp", "gcbc", "bc", "mtbc")
-MPC_LABELS = {"mpc": "goal states", "mpc_classifier": "5-example classifiers"}
+MPC_LABELS = {"mpc": "goal states", "mpc_classifier": "{examples}-example classifiers"}
 # The tasks issue 11's target names: mpc with goal states at least matches GCBC on them.
 ARTICULATION_TASKS = ("open_sliding", "close_sliding", "open_drawer", "close_drawer", "push_red_button",
                       "push_green_button", "push_blue_button")
@@ -69,7 +69,7 @@ def summarize(evals: dict, analysis: dict, study, wall: float, command: str) -> 
     curves = analysis["coverage"]["curves"]
     data_minutes = {"play": curves["play"]["total_minutes"], "demos": demo_minutes}
     budget = {  # optimizer steps each policy got, and per minute of its own data (bc: one task's demos)
-        n: {"steps": p.steps[n], "data_minutes": round(data_minutes["play" if n in ("lmp", "gcbc") else "demos"]
+        n: {"steps": p.steps[n], "data_minutes": round(data_minutes["play" if n in ("lmp", "gcbc", "mpc") else "demos"]
                                                        / (len(TASKS) if n == "bc" else 1), 2)}
         for n in (*POLICIES, *(["mpc"] if mpc else []))}
     for b in budget.values():
@@ -241,7 +241,8 @@ def markdown(s: dict, files: dict[str, str]) -> str:
               f"{p['goal_examples']} examples per task (`lerobot-lfp goal-classifiers`). Planning costs tens of "
               f"ms a control step, so mpc is scored on the first {n_mpc} of the {p['test_episodes_per_task']} "
               "test cases per task; lmp and gcbc beside it are on all of them.", "",
-              "| task | " + " | ".join(f"mpc, {MPC_LABELS[n]}" for n in mpc) + " | lmp | gcbc |",
+              "| task | " + " | ".join("mpc, " + MPC_LABELS[n].format(examples=p["goal_examples"]) for n in mpc)
+              + " | lmp | gcbc |",
               "|---|" + "---|" * (len(mpc) + 2)]
         for t in TASKS:
             L.append(f"| {t} | " + " | ".join(_pct(pol[n]["per_task"].get(t)) for n in (*mpc, "lmp", "gcbc")) + " |")
