@@ -16,11 +16,12 @@ import argparse
 import numpy as np
 import torch
 from lerobot.envs.factory import make_env_pre_post_processors
-from lerobot.envs.utils import add_envs_task, preprocess_observation
+from lerobot.envs.utils import preprocess_observation
 from lerobot.utils.random_utils import set_seed
 
 from lerobot_lfp.envs.configuration_playground import PlaygroundEnvConfig
 from lerobot_lfp.evaluation.runner import load_policy, make_task_env
+from lerobot_lfp.lerobot_compat import add_env_task
 
 
 def main() -> None:
@@ -45,7 +46,7 @@ def main() -> None:
         hands, commands, win = [], [], False
         for _ in range(cfg.episode_length):
             hands.append(scene.observation_state()[:3].copy())
-            batch = loaded.preprocessor(env_pre(add_envs_task(venv, preprocess_observation(obs))))
+            batch = loaded.preprocessor(env_pre(add_env_task(venv, preprocess_observation(obs))))
             with torch.inference_mode():
                 action = loaded.policy.select_action(batch)
             action = env_post({"action": loaded.postprocessor(action)})["action"].cpu().numpy()

@@ -26,10 +26,11 @@ def collect_rollouts(loaded, tasks: list[str], cases: int, first_case: int) -> l
     """Run the policy on `cases` train-split cases of each task; each episode's raw states (T + 1, D) and actions."""
     import torch
     from lerobot.envs.factory import make_env_pre_post_processors
-    from lerobot.envs.utils import add_envs_task, preprocess_observation
+    from lerobot.envs.utils import preprocess_observation
 
     from lerobot_lfp.envs.configuration_playground import PlaygroundEnvConfig
     from lerobot_lfp.evaluation.runner import make_task_env
+    from lerobot_lfp.lerobot_compat import add_env_task
 
     episodes = []
     for task in tasks:
@@ -42,7 +43,7 @@ def collect_rollouts(loaded, tasks: list[str], cases: int, first_case: int) -> l
             states, actions = [[s] for s in np.asarray(obs["agent_pos"], dtype=np.float32)], [[] for _ in range(cases)]
             live = np.ones(cases, dtype=bool)
             for _ in range(cfg.episode_length):
-                batch = loaded.preprocessor(env_pre(add_envs_task(venv, preprocess_observation(obs))))
+                batch = loaded.preprocessor(env_pre(add_env_task(venv, preprocess_observation(obs))))
                 with torch.inference_mode():
                     action = loaded.policy.select_action(batch)
                 action = env_post({"action": loaded.postprocessor(action)})["action"].cpu().numpy()
