@@ -10,7 +10,6 @@ shared machine are noisy: read the ratios within one run.
 from __future__ import annotations
 
 import argparse
-import time
 from pathlib import Path
 
 import torch
@@ -43,15 +42,9 @@ def make_policy(checkpoint: str | None, **fields) -> MPCPolicy:
 
 
 def ms_per_plan(policy: MPCPolicy, repeats: int = 30) -> float:
+    """The policy's own measurement (`MPCPolicy.planning_ms`, which the study reports too)."""
     torch.manual_seed(0)
-    current, goal = torch.randn(1, STATE_DIM), torch.randn(1, STATE_DIM)
-    with torch.no_grad():
-        for _ in range(3):  # warm-up
-            policy.plan(current, goal)
-        start = time.perf_counter()
-        for _ in range(repeats):
-            policy.plan(current, goal)
-    return (time.perf_counter() - start) / repeats * 1000
+    return policy.planning_ms(repeats=repeats)
 
 
 def main() -> None:

@@ -15,13 +15,9 @@ import argparse
 
 import numpy as np
 import torch
-from lerobot.envs.factory import make_env_pre_post_processors
-from lerobot.envs.utils import preprocess_observation
 from lerobot.utils.random_utils import set_seed
 
-from lerobot_lfp.envs.configuration_playground import PlaygroundEnvConfig
-from lerobot_lfp.evaluation.runner import load_policy, make_task_env
-from lerobot_lfp.lerobot_compat import add_env_task
+from lerobot_lfp.evaluation.runner import load_policy, policy_action, task_rollout_env
 
 
 def main() -> None:
@@ -33,9 +29,7 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(1)
     loaded = load_policy(args.checkpoint, device="cpu")
-    cfg = PlaygroundEnvConfig(task=args.task, cameras=[], split=args.split)
-    env_pre, env_post = make_env_pre_post_processors(env_cfg=cfg, policy_cfg=loaded.config)
-    venv = make_task_env(cfg, args.task, 1)
+    cfg, venv, env_pre, env_post = task_rollout_env(loaded, args.task, 1, args.split)
     scene = venv.envs[0].unwrapped.scene
     wins = 0
     for seed in range(args.cases):
@@ -46,10 +40,7 @@ def main() -> None:
         hands, commands, win = [], [], False
         for _ in range(cfg.episode_length):
             hands.append(scene.observation_state()[:3].copy())
-            batch = loaded.preprocessor(env_pre(add_env_task(venv, preprocess_observation(obs))))
-            with torch.inference_mode():
-                action = loaded.policy.select_action(batch)
-            action = env_post({"action": loaded.postprocessor(action)})["action"].cpu().numpy()
+            action = policy_action(loaded, venv, obs, env_pre, env_post)
             commands.append(action[0].copy())
             obs, reward, terminated, truncated, _ = venv.step(action)
             if terminated[0] or truncated[0]:

@@ -16,15 +16,11 @@ import argparse
 import mujoco
 import numpy as np
 import torch
-from lerobot.envs.factory import make_env_pre_post_processors
-from lerobot.envs.utils import preprocess_observation
 from lerobot.utils.random_utils import set_seed
 
-from lerobot_lfp.envs.configuration_playground import PlaygroundEnvConfig
 from lerobot_lfp.envs.scene import top_down_quat
 from lerobot_lfp.envs.tasks import snapshot
-from lerobot_lfp.evaluation.runner import load_policy, make_task_env
-from lerobot_lfp.lerobot_compat import add_env_task
+from lerobot_lfp.evaluation.runner import load_policy, policy_action, task_rollout_env
 
 
 def move_arm(env, z: float | None, width: float) -> None:
@@ -60,9 +56,7 @@ def main() -> None:
     args = ap.parse_args()
     torch.set_num_threads(1)
     loaded = load_policy(args.checkpoint, device="cpu")
-    cfg = PlaygroundEnvConfig(task=args.task, cameras=[], split=args.split)
-    env_pre, env_post = make_env_pre_post_processors(env_cfg=cfg, policy_cfg=loaded.config)
-    venv = make_task_env(cfg, args.task, 1)
+    cfg, venv, env_pre, env_post = task_rollout_env(loaded, args.task, 1, args.split)
     env = venv.envs[0].unwrapped
     variants = {"as the case starts": None, f"hand at z={args.low_z:g}, gripper open": (args.low_z, 0.08),
                 "hand where it starts, gripper closed": (None, 0.0), f"hand at z={args.low_z:g}, gripper closed":
@@ -80,10 +74,7 @@ def main() -> None:
                 goal = o["robot_state"]["goal_state"][None]
                 obs = {"agent_pos": o["agent_pos"][None], "robot_state": {"goal_state": goal}}
             for _ in range(cfg.episode_length):
-                batch = loaded.preprocessor(env_pre(add_env_task(venv, preprocess_observation(obs))))
-                with torch.inference_mode():
-                    action = loaded.policy.select_action(batch)
-                action = env_post({"action": loaded.postprocessor(action)})["action"].cpu().numpy()
+                action = policy_action(loaded, venv, obs, env_pre, env_post)
                 obs, reward, terminated, truncated, _ = venv.step(action)
                 if terminated[0] or truncated[0]:
                     wins += bool(reward[0] > 0)

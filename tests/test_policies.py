@@ -151,20 +151,25 @@ def _eval_nll(policy, batch) -> float:
     return nll
 
 
+def _fit(policy, batch, steps: int, lr: float = 1e-3) -> None:
+    """Adam on one fixed batch, gradients clipped at 10 as lerobot-train does."""
+    optimizer = torch.optim.Adam(policy.parameters(), lr=lr)
+    for _ in range(steps):
+        loss, _ = policy.forward(batch)
+        optimizer.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(policy.parameters(), 10.0)
+        optimizer.step()
+
+
 @pytest.mark.parametrize("kind,network", [("lmp", "rnn"), ("gcbc", "rnn"), ("lmp", "mlp")])
 def test_tiny_policy_overfits_a_few_windows(kind, network, play_root):
     torch.manual_seed(0)
     policy, ds = _policy(kind, play_root, "t/play", kappa_low=32, rnn_hidden_dim=64, num_bins=64,
                          policy_network=network, policy_mlp_dims=[64, 64], goal_state_difference=network == "mlp")
     batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
-    optimizer = torch.optim.Adam(policy.parameters(), lr=1e-3)
     first = _eval_nll(policy, batch)
-    for _ in range(1000):
-        loss, _ = policy.forward(batch)
-        optimizer.zero_grad()
-        loss.backward()
-        torch.nn.utils.clip_grad_norm_(policy.parameters(), 10.0)  # as lerobot-train does
-        optimizer.step()
+    _fit(policy, batch, 1000)
     last = _eval_nll(policy, batch)
     assert last < first / 5, f"{kind}: action NLL {first:.2f} -> {last:.2f}"
 
@@ -359,13 +364,8 @@ def test_gmm_head_trains_ignores_actions_past_the_goal_and_decodes_a_component(p
     torch.testing.assert_close(policy.forward(changed)[0], loss)
     changed["action"][:, 14] += 0.3
     assert not torch.allclose(policy.forward(changed)[0], loss)
-    optimizer = torch.optim.Adam(policy.parameters(), lr=1e-3)
     first = _eval_nll(policy, batch)
-    for _ in range(300):
-        loss, _ = policy.forward(batch)
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
+    _fit(policy, batch, 300)
     assert _eval_nll(policy, batch) < first - 3.0  # per action entry, in nats
     pre, post = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
     obs = {"observation.state": ds[5]["observation.state"][None],

@@ -67,6 +67,15 @@ def policy_cameras(policy_cfg) -> tuple[list[str], int]:
     return cameras, int(size)
 
 
+def trained_dataset(folder: str | Path) -> dict:
+    """The `dataset` section (repo_id, root, ...) of the train_config.json lerobot-train saved beside a checkpoint;
+    {} when there is none."""
+    import json
+
+    path = Path(folder) / "train_config.json"
+    return (json.loads(path.read_text()).get("dataset") or {}) if path.is_file() else {}
+
+
 def load_policy(path: str | Path, device: str | None = None, policy_cfg=None) -> LoadedPolicy:
     """Load a checkpoint (local dir or Hub id) the way lerobot-eval does; `policy_cfg`: its config with overrides.
 
@@ -135,6 +144,33 @@ def make_task_env(env_cfg, task: str, n_envs: int, action_log: dict | None = Non
 
     return gym.vector.SyncVectorEnv([lambda i=i: make_one(i) for i in range(n_envs)],
                                     autoreset_mode=gym.vector.AutoresetMode.SAME_STEP)
+
+
+def task_rollout_env(loaded: LoadedPolicy, task: str, n_envs: int, split: str = "test"):
+    """(env config, vector env, env pre- and postprocessor) of one task's state-only cases, for the loops that step a
+    policy themselves (`policy_action`)."""
+    from lerobot.envs.factory import make_env_pre_post_processors
+
+    from lerobot_lfp.envs.configuration_playground import PlaygroundEnvConfig
+
+    cfg = PlaygroundEnvConfig(task=task, cameras=[], split=split)
+    env_pre, env_post = make_env_pre_post_processors(env_cfg=cfg, policy_cfg=loaded.config)
+    return cfg, make_task_env(cfg, task, n_envs), env_pre, env_post
+
+
+def policy_action(loaded: LoadedPolicy, venv, observation: dict, env_pre, env_post) -> np.ndarray:
+    """The actions (n_envs, 8) the policy takes on a vector env's observation, through the processors lerobot-eval's
+    rollout uses. For loops that need what `eval_policy` does not give: every state of an episode (its
+    `return_episode_data` cannot stack the playground's nested goal observation) or a start moved by hand."""
+    import torch
+    from lerobot.envs.utils import preprocess_observation
+
+    from lerobot_lfp.lerobot_compat import add_env_task
+
+    batch = loaded.preprocessor(env_pre(add_env_task(venv, preprocess_observation(observation))))
+    with torch.inference_mode():
+        action = loaded.policy.select_action(batch)
+    return env_post({"action": loaded.postprocessor(action)})["action"].cpu().numpy()
 
 
 def check_env_matches_policy(policy_cfg, env_cfg) -> None:

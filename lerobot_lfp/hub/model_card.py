@@ -32,11 +32,11 @@ def training_dataset(folder: Path, override: str | None = None) -> str:
     """The dataset repo id the policy was trained on: `override`, else the folder's train_config.json."""
     if override:
         return override
-    path = Path(folder) / "train_config.json"
-    if path.is_file():
-        repo_id = (json.loads(path.read_text()).get("dataset") or {}).get("repo_id")
-        if repo_id:
-            return str(repo_id)
+    from lerobot_lfp.evaluation.runner import trained_dataset
+
+    repo_id = trained_dataset(folder).get("repo_id")
+    if repo_id:
+        return str(repo_id)
     raise HubError(f"{folder} has no train_config.json naming its dataset; pass --dataset-repo-id USER/NAME so the "
                    "model card can name the training data")
 

@@ -30,7 +30,8 @@ _SCHEDULE_STEPS = 10**9  # longer than any run, so LeRobot's auto-scaling stretc
 
 class WindowHooks:
     """LeRobot's config hooks for a policy trained on windows of `window_frames` consecutive frames with Adam at
-    its `optimizer_*` fields: shared by the lerobot_lfp configs (LfpConfig, MPCConfig), which define those."""
+    its `optimizer_*` fields and the schedule `lr_schedule` / `lr_warmup_fraction`: shared by the lerobot_lfp
+    configs (LfpConfig, MPCConfig), which define those fields."""
 
     @property
     def observation_delta_indices(self) -> list[int]:
@@ -57,11 +58,17 @@ class WindowHooks:
         """`lr_schedule="cosine"`: warm up over the first `lr_warmup_fraction` of the run, then decay to 1% of
         `optimizer_lr` at its last step, however many steps it has (LeRobot's scheduler fits a schedule longer than
         the run into the run; this one is made longer than any run)."""
-        if getattr(self, "lr_schedule", "constant") == "constant":
+        if self.lr_schedule == "constant":
             return None
         return CosineDecayWithWarmupSchedulerConfig(
             num_warmup_steps=round(self.lr_warmup_fraction * _SCHEDULE_STEPS), num_decay_steps=_SCHEDULE_STEPS,
             peak_lr=self.optimizer_lr, decay_lr=0.01 * self.optimizer_lr)
+
+    def check_lr_schedule(self) -> None:
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise ValueError(f"lr_schedule {self.lr_schedule!r} is not one of {LR_SCHEDULES}")
+        if not 0 <= self.lr_warmup_fraction < 1:
+            raise ValueError(f"lr_warmup_fraction must be in [0, 1), got {self.lr_warmup_fraction}")
 
     @property
     def state_dim(self) -> int:
@@ -197,10 +204,7 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
             # The policy turns raw absolute actions into offsets itself (`action_codec`), so the normalizer
             # must leave actions in metres: the codec's fixed scales replace min-max.
             self.normalization_mapping = {**self.normalization_mapping, "ACTION": NormalizationMode.IDENTITY}
-        if self.lr_schedule not in LR_SCHEDULES:
-            raise ValueError(f"lr_schedule {self.lr_schedule!r} is not one of {LR_SCHEDULES}")
-        if not 0 <= self.lr_warmup_fraction < 1:
-            raise ValueError(f"lr_warmup_fraction must be in [0, 1), got {self.lr_warmup_fraction}")
+        self.check_lr_schedule()
         if self.gmm_components < 1 or not self.gmm_min_std > 0:
             raise ValueError(f"need gmm_components >= 1 and gmm_min_std > 0, got {self.gmm_components}, "
                              f"{self.gmm_min_std}")

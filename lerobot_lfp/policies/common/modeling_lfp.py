@@ -38,6 +38,7 @@ from lerobot_lfp.policies.common.logistic_mixture import (
     sample,
 )
 from lerobot_lfp.policies.common.processor_lfp import EE_POSE
+from lerobot_lfp.policies.common.task_index import task_indices
 
 
 def window_lengths(valid: Tensor, kappa_low: int, kappa_high: int, generator: torch.Generator | None = None,
@@ -511,16 +512,8 @@ class LfpPolicy(PreTrainedPolicy):
         raise ValueError(f"{OBS_STATE} has shape {tuple(state.shape)}; expected (B, D) or (B, 2, D) with the goal")
 
     def _task_ids(self, batch: dict, b: int, device: torch.device) -> Tensor:
-        tasks = batch.get("task")
-        if tasks is None:
-            raise ValueError(f"{self.name} is conditioned on the task, but the batch has no 'task'")
-        if isinstance(tasks, str):
-            tasks = [tasks] * b
-        names = list(self.config.task_names)
-        unknown = sorted({t for t in tasks if t not in names})
-        if unknown:
-            raise ValueError(f"unknown task(s) {unknown}; this policy knows {names}")
-        return torch.tensor([names.index(t) for t in tasks], device=device)
+        return task_indices(batch, self.config.task_names, b, device, f"{self.name} is conditioned on the task",
+                            "unknown task(s) {unknown}; this policy knows {names}")
 
     def _action_nll(self, hidden: Tensor, targets: Tensor, in_chunk: Tensor) -> Tensor:
         """(B, K, H) loss of the continuous head against the codec's chunk targets (B, K, H, c).

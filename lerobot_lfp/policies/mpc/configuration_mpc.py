@@ -83,6 +83,8 @@ class MPCConfig(WindowHooks, PreTrainedConfig):
     optimizer_lr: float = 1e-3
     optimizer_weight_decay: float = 0.0
     optimizer_grad_clip_norm: float = 10.0
+    lr_schedule: str = "constant"  # or "cosine", as the play policies' (WindowHooks.get_scheduler_preset)
+    lr_warmup_fraction: float = 0.02
     push_to_hub: bool = False
     pretrained_revision: str | None = None  # 0.6 writes it; declared so 0.4.4 loads 0.6 checkpoints
     image_keys: list[str] | None = field(default_factory=list)  # state only (the pixel variant is not built yet)
@@ -114,6 +116,7 @@ class MPCConfig(WindowHooks, PreTrainedConfig):
         negative = {k: v for k, v in {**self.cost_weights, **self.model_loss_weights}.items() if v < 0}
         if negative or self.terminal_weight < 0:
             raise ValueError(f"cost weights must be >= 0, got {negative or {'terminal_weight': self.terminal_weight}}")
+        self.check_lr_schedule()
         if self.goal not in GOALS:
             raise ValueError(f"goal {self.goal!r} is not one of {GOALS}")
         if self.goal == "classifier" and not self.goal_tasks:

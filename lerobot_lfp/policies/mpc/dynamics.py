@@ -14,7 +14,8 @@ from torch import Tensor, nn
 
 
 class EnsembleLinear(nn.Module):
-    """E independent linear layers applied at once: (E, N, in) -> (E, N, out)."""
+    """E independent linear layers applied at once: (E, N, in) -> (E, N, out); `members` (a slice) applies only
+    those members' layers."""
 
     def __init__(self, members: int, in_dim: int, out_dim: int) -> None:
         super().__init__()
@@ -22,8 +23,8 @@ class EnsembleLinear(nn.Module):
         self.weight = nn.Parameter(torch.empty(members, in_dim, out_dim).uniform_(-bound, bound))
         self.bias = nn.Parameter(torch.empty(members, 1, out_dim).uniform_(-bound, bound))
 
-    def forward(self, x: Tensor) -> Tensor:
-        return torch.baddbmm(self.bias, x, self.weight)
+    def forward(self, x: Tensor, members: slice = slice(None)) -> Tensor:
+        return torch.baddbmm(self.bias[members], x, self.weight[members])
 
 
 class EnsembleDynamics(nn.Module):

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -46,21 +45,32 @@ def expert_examples(tasks: list[str], count: int, split: str = "train") -> tuple
     return np.asarray(starts, dtype=np.float32), np.asarray(goals, dtype=np.float32)
 
 
-def play_states(root: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """observation.state of every frame of a LeRobot dataset on disk, with each episode's [from, to) rows."""
-    import pyarrow.dataset as pads
+def training_dataset(policy_dir: str | Path, root: str | None = None) -> tuple[str, str]:
+    """(repo id, root) of the play dataset a checkpoint was trained on (its train_config.json), or `root` given."""
+    from lerobot_lfp.evaluation.runner import trained_dataset
 
-    files = sorted((Path(root) / "data").glob("**/*.parquet"))
-    if not files:
-        raise FileNotFoundError(f"no LeRobot data files under {root}/data")
-    table = pads.dataset([str(f) for f in files], format="parquet").to_table(
-        columns=["observation.state", "episode_index", "frame_index"])
-    episode = table.column("episode_index").to_numpy()
-    order = np.lexsort((table.column("frame_index").to_numpy(), episode))
-    states = np.stack(table.column("observation.state").to_numpy(zero_copy_only=False))[order].astype(np.float32)
-    episode = episode[order]
-    cuts = np.flatnonzero(np.diff(episode)) + 1
-    return states, np.concatenate([[0], cuts]), np.concatenate([cuts, [len(episode)]])
+    dataset = trained_dataset(policy_dir)
+    root = root or dataset.get("root")
+    if root is None:
+        raise FileNotFoundError(f"{policy_dir} has no train_config.json naming its dataset: name the play dataset "
+                                "with --dataset-root")
+    return dataset.get("repo_id") or "local/play", root
+
+
+def play_windows(policy_dir: str | Path, root: str | None, frames: int, seed: int = 0):
+    """The play a checkpoint was trained on, in memory (`InMemoryWindows`: states, actions and episode bounds)."""
+    from lerobot_lfp.data.windows import InMemoryWindows
+
+    repo_id, root = training_dataset(policy_dir, root)
+    return InMemoryWindows.from_lerobot(repo_id, root, kappa_low=frames, kappa_high=frames, window_frames=frames,
+                                        image_keys=[], seed=seed)
+
+
+def save_with_processors(loaded, out: Path) -> None:
+    """The policy and its (unchanged) processors, as lerobot-train writes a pretrained_model folder."""
+    out.mkdir(parents=True, exist_ok=True)
+    for thing in (loaded.policy, loaded.preprocessor, loaded.postprocessor):
+        thing.save_pretrained(out)
 
 
 def normalizer_stats(preprocessor) -> tuple[np.ndarray, np.ndarray]:
@@ -87,17 +97,13 @@ def fit(policy_path: str, output_dir: str, examples: int = 5, dataset_root: str 
     policy, cfg = loaded.policy, loaded.policy.config
     if cfg.type != "mpc":
         raise ValueError(f"goal classifiers are for mpc policies; {policy_path} is a {cfg.type!r} policy")
-    if dataset_root is None:
-        train_config = Path(loaded.path) / "train_config.json"
-        if not train_config.is_file():
-            raise FileNotFoundError(f"{train_config} is missing: name the play dataset with --dataset-root")
-        dataset_root = json.loads(train_config.read_text())["dataset"]["root"]
     mean, std = normalizer_stats(loaded.preprocessor)
     norm = lambda x: torch.as_tensor((x - mean) / np.maximum(std, 1e-8))  # noqa: E731 - LeRobot's MEAN_STD
     tasks = list(TASKS)
     starts, goals = expert_examples(tasks, examples)
-    states, ep_from, ep_to = play_states(Path(dataset_root))
-    a, b = play_pairs(states, ep_from, ep_to, PLAY_PAIRS, PLAY_MAX_GAP, seed)
+    play = play_windows(loaded.path, dataset_root, 2, seed)
+    a, b = play_pairs(play.state.numpy(), play.episode_from.numpy(), play.episode_to.numpy(), PLAY_PAIRS,
+                      PLAY_MAX_GAP, seed)
     torch.manual_seed(seed)
     classifiers = GoalClassifiers(len(tasks), cfg.state_dim, cfg.goal_classifier_hidden_dim)
     classifiers.used.copy_((policy.cost_weight > 0).float())
@@ -105,11 +111,8 @@ def fit(policy_path: str, output_dir: str, examples: int = 5, dataset_root: str 
     cfg.goal, cfg.goal_tasks = "classifier", tasks
     policy.attach_goal_classifiers(classifiers)
     out = Path(output_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    policy.save_pretrained(out)
-    for f in Path(loaded.path).glob("policy_*processor*"):  # the processors are unchanged
-        shutil.copy2(f, out / f.name)
-    report = {"examples_per_task": examples, "play_pairs": len(a), "dataset_root": str(dataset_root), **report}
+    save_with_processors(loaded, out)
+    report = {"examples_per_task": examples, "play_pairs": len(a), "dataset_root": str(play.root), **report}
     (out / "goal_classifiers.json").write_text(json.dumps(report, indent=1))
     return report
 

@@ -36,10 +36,10 @@ class GoalClassifiers(nn.Module):
     def features(self, start: Tensor, state: Tensor) -> Tensor:
         return torch.cat([state * self.used, (state - start) * self.used], dim=-1)
 
-    def forward(self, start: Tensor, state: Tensor) -> Tensor:
-        """start, state (T, N, D), one row of tasks each -> logits (T, N)."""
-        x = nn.functional.silu(self.hidden(self.features(start, state)))
-        return self.out(x)[..., 0]
+    def forward(self, start: Tensor, state: Tensor, tasks: slice = slice(None)) -> Tensor:
+        """start, state (T, N, D), one row per task of `tasks` (default all) -> logits (T, N)."""
+        x = nn.functional.silu(self.hidden(self.features(start, state), tasks))
+        return self.out(x, tasks)[..., 0]
 
     def task_logits(self, task: Tensor, start: Tensor, states: Tensor) -> Tensor:
         """Each row's own task: task (B,) indices, start (B, D), states (B, ..., D) -> logits (B, ...)."""
@@ -51,13 +51,8 @@ class GoalClassifiers(nn.Module):
             rows = task == t
             s = flat[rows].reshape(1, -1, d)
             s0 = start[rows][:, None].expand(-1, flat.shape[1], -1).reshape(1, -1, d)
-            logits[rows] = self._one(int(t), s0, s).view(int(rows.sum()), -1)
+            logits[rows] = self(s0, s, slice(t, t + 1)).view(int(rows.sum()), -1)
         return logits.view(b, *rest)
-
-    def _one(self, t: int, start: Tensor, state: Tensor) -> Tensor:
-        x = self.features(start, state)
-        h = nn.functional.silu(torch.baddbmm(self.hidden.bias[t : t + 1], x, self.hidden.weight[t : t + 1]))
-        return torch.baddbmm(self.out.bias[t : t + 1], h, self.out.weight[t : t + 1])[..., 0]
 
 
 CLASSIFIER_COSTS = ("log_prob", "logit")

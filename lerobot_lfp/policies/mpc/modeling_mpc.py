@@ -17,6 +17,7 @@ from lerobot_lfp.envs.controller import ACTION_HIGH, ACTION_LOW
 from lerobot_lfp.envs.scene import STATE_NAMES
 from lerobot_lfp.policies.common.action_codec import ActionCodec
 from lerobot_lfp.policies.common.processor_lfp import EE_POSE
+from lerobot_lfp.policies.common.task_index import task_indices
 from lerobot_lfp.policies.mpc.configuration_mpc import MPCConfig
 from lerobot_lfp.policies.mpc.cost import goal_cost, state_weights
 from lerobot_lfp.policies.mpc.dynamics import EnsembleDynamics
@@ -116,7 +117,9 @@ class MPCPolicy(PreTrainedPolicy):
         current, goal, ee_pose = self._inputs(batch)
         changed = self._goal is None or self._goal.shape != goal.shape or bool((self._goal - goal).abs().max() > 1e-6)
         if self.goal_classifiers is not None:
-            task = self._task_indices(batch, current.shape[0], current.device)
+            task = task_indices(batch, self.config.goal_tasks, current.shape[0], current.device,
+                                "goal='classifier' picks each episode's classifier by its task",
+                                "no goal classifier for task(s) {unknown}; this policy has classifiers for {names}")
             new = self._task is None or self._task.shape != task.shape or bool((self._task != task).any())
             if new or changed:
                 self._start = current.clone()  # the task's classifier judges changes from here
@@ -228,18 +231,6 @@ class MPCPolicy(PreTrainedPolicy):
         valid = torch.ones_like(errors, dtype=torch.bool) if pad is None else ~pad[:, 1 : h + 1]
         valid = valid & ~batch.get(f"{ACTION}_is_pad", torch.zeros_like(valid, dtype=torch.bool))[:, :h]
         return errors, valid.float()
-
-    def _task_indices(self, batch: dict, b: int, device: torch.device) -> Tensor:
-        tasks = batch.get("task")
-        if tasks is None:
-            raise ValueError("goal='classifier' picks each episode's classifier by its task, but the batch has no "
-                             "'task'")
-        tasks = [tasks] * b if isinstance(tasks, str) else list(tasks)
-        names = list(self.config.goal_tasks)
-        unknown = sorted({t for t in tasks if t not in names})
-        if unknown:
-            raise ValueError(f"no goal classifier for task(s) {unknown}; this policy has classifiers for {names}")
-        return torch.tensor([names.index(t) for t in tasks], device=device)
 
     def _check_trained(self) -> None:
         if not bool(self.model.change_scale.any()):

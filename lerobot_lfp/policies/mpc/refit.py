@@ -24,29 +24,18 @@ COLLECT_SEED_OFFSET = 100  # train-split case indices used for collection start 
 
 def collect_rollouts(loaded, tasks: list[str], cases: int, first_case: int) -> list[tuple[np.ndarray, np.ndarray]]:
     """Run the policy on `cases` train-split cases of each task; each episode's raw states (T + 1, D) and actions."""
-    import torch
-    from lerobot.envs.factory import make_env_pre_post_processors
-    from lerobot.envs.utils import preprocess_observation
-
-    from lerobot_lfp.envs.configuration_playground import PlaygroundEnvConfig
-    from lerobot_lfp.evaluation.runner import make_task_env
-    from lerobot_lfp.lerobot_compat import add_env_task
+    from lerobot_lfp.evaluation.runner import policy_action, task_rollout_env
 
     episodes = []
     for task in tasks:
-        cfg = PlaygroundEnvConfig(task=task, cameras=[], split="train")
-        env_pre, env_post = make_env_pre_post_processors(env_cfg=cfg, policy_cfg=loaded.config)
-        venv = make_task_env(cfg, task, cases)
+        cfg, venv, env_pre, env_post = task_rollout_env(loaded, task, cases, split="train")
         try:
             loaded.policy.reset()
             obs, _ = venv.reset(seed=list(range(first_case, first_case + cases)))
             states, actions = [[s] for s in np.asarray(obs["agent_pos"], dtype=np.float32)], [[] for _ in range(cases)]
             live = np.ones(cases, dtype=bool)
             for _ in range(cfg.episode_length):
-                batch = loaded.preprocessor(env_pre(add_env_task(venv, preprocess_observation(obs))))
-                with torch.inference_mode():
-                    action = loaded.policy.select_action(batch)
-                action = env_post({"action": loaded.postprocessor(action)})["action"].cpu().numpy()
+                action = policy_action(loaded, venv, obs, env_pre, env_post)
                 obs, _, terminated, truncated, _ = venv.step(action)
                 for i in np.flatnonzero(live):  # a finished env resets itself: its next state belongs to no episode
                     actions[i].append(action[i].astype(np.float32))
@@ -115,9 +104,9 @@ def run_loop(policy_path: str, output_dir: str, rounds: int, tasks: list[str], c
              seed: int = 0) -> list[dict]:
     import torch
 
-    from lerobot_lfp.data.windows import InMemoryWindows
     from lerobot_lfp.envs.configuration_playground import PlaygroundEnvConfig
     from lerobot_lfp.evaluation.runner import evaluate, load_policy
+    from lerobot_lfp.policies.mpc.fit_goal_classifiers import play_windows, save_with_processors
 
     if rounds < 1 or collect_cases < 1 or val_cases < 1 or refit_steps < 1:
         raise ValueError(f"need rounds, collect_cases, val_cases and refit_steps >= 1; got {rounds}, "
@@ -127,11 +116,7 @@ def run_loop(policy_path: str, output_dir: str, rounds: int, tasks: list[str], c
     policy, cfg = loaded.policy, loaded.policy.config
     if cfg.type != "mpc":
         raise ValueError(f"the refit loop is for mpc policies; {policy_path} is a {cfg.type!r} policy")
-    if dataset_root is None:
-        dataset_root = json.loads((Path(loaded.path) / "train_config.json").read_text())["dataset"]["root"]
-    frames = cfg.window_frames
-    play = InMemoryWindows.from_lerobot("play", dataset_root, kappa_low=frames, kappa_high=frames,
-                                        window_frames=frames, image_keys=[], seed=seed)
+    play = play_windows(loaded.path, dataset_root, cfg.window_frames, seed)
     out = Path(output_dir)
     out.mkdir(parents=True, exist_ok=True)
     env_cfg = PlaygroundEnvConfig(task=tasks[0], cameras=[], split="val")
@@ -154,9 +139,7 @@ def run_loop(policy_path: str, output_dir: str, rounds: int, tasks: list[str], c
                      "seconds": time.time() - t0})
         print(json.dumps(rows[-1]), flush=True)
         (out / "rounds.jsonl").write_text("".join(json.dumps(row) + "\n" for row in rows))
-    policy.save_pretrained(out / "pretrained_model")
-    for f in Path(loaded.path).glob("policy_*processor*"):
-        (out / "pretrained_model" / f.name).write_bytes(f.read_bytes())
+    save_with_processors(loaded, out / "pretrained_model")
     return rows
 
 
