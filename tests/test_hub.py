@@ -217,8 +217,10 @@ def test_killed_push_and_pull_complete_on_rerun(data, hub, tmp_path, bin_dir):
 
     pull = _cli(bin_dir, "hub", "pull", "user/interrupted", "--root", str(tmp_path / "pulled"))
     bookkeeping = tmp_path / "pulled" / ".cache" / "huggingface" / "download"
-    _kill_when_stalled(pull, env, hub.stall_next("GET", "/datasets/user/interrupted/resolve/*", nth=3), hub,
+    _kill_when_stalled(pull, env, hub.stall_next("GET", "/datasets/user/interrupted/resolve/*.parquet", nth=3), hub,
                        ready=lambda: any(bookkeeping.rglob("*.metadata")))
+    # Stall a parquet file: the pull fetches .gitattributes too, which _tree leaves out, so stalling that one
+    # (parallel downloads come in any order) left every compared file finished (a CI failure under 0.6.1).
     have = {p for p in _tree(tmp_path / "pulled") if (bookkeeping / f"{p}.metadata").is_file()}
     assert have and have != set(_tree(data / "demos"))  # stopped part-way
     start = len(hub.requests)
