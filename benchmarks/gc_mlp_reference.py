@@ -59,6 +59,8 @@ def main() -> None:
                    "to the end of the first scene change (block, door, drawer, lights) ending >= goal_low ahead, "
                    "capped at this many frames (lerobot_lfp.data.scene_changes); 0: off")
     p.add_argument("--event-mix", type=float, default=1.0, help="share of samples drawn --until-event's way")
+    p.add_argument("--velocity", type=int, default=0, help="also feed s(t) - s(t - K), K frames back inside the "
+                   "session (0: none): the hand's motion tells the phase of a behaviour a single state does not")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--name", default="")
     p.add_argument("--log", default="outputs/recipe/gc_mlp.jsonl")
@@ -91,9 +93,12 @@ def main() -> None:
 
     keep = parse_dims(a.keep)
 
-    def features(s: np.ndarray, g: np.ndarray) -> np.ndarray:
+    def features(s: np.ndarray, g: np.ndarray, prev: np.ndarray | None = None) -> np.ndarray:
         s, g = s[..., keep], g[..., keep]
-        return np.concatenate([s, g] if a.no_diff else [s, g, g - s], -1)
+        parts = [s, g] if a.no_diff else [s, g, g - s]
+        if a.velocity:
+            parts.append(s - (s if prev is None else prev[..., keep]))
+        return np.concatenate(parts, -1)
 
     y_all = targets(s_all, a_all).astype(np.float32)
     # Every frame with at least goal_low frames after it in its session can be a sample.
@@ -113,7 +118,9 @@ def main() -> None:
         horizon = stream_horizons(s_all, starts, starts + lengths, STATE_NAMES, a.goal_low, a.until_event)
     probe_t = rng.choice(usable, 20000)
     probe_g = np.minimum(probe_t + rng.integers(a.goal_low, a.goal_high + 1, len(probe_t)), end_of[probe_t] - 1)
-    x_probe = features(s_all[probe_t], s_all[probe_g])
+    start_of = starts[episode_of]
+    back = np.maximum(np.arange(len(s_all)) - a.velocity, start_of)  # frame t - K, clamped to the session's start
+    x_probe = features(s_all[probe_t], s_all[probe_g], s_all[back[probe_t]])
     xm, xs = x_probe.mean(0), x_probe.std(0) + 1e-3
     ym, ys = y_all.mean(0), y_all.std(0) + 1e-3
     if a.fixed_scale:
@@ -146,9 +153,9 @@ def main() -> None:
 
     last_reach: dict[str, float] = {}
 
-    def query(state: np.ndarray, goal: np.ndarray) -> list[np.ndarray]:
+    def query(state: np.ndarray, goal: np.ndarray, prev: np.ndarray | None = None) -> list[np.ndarray]:
         """The chunk of absolute env actions the net proposes from this state towards this goal."""
-        f = (features(state, goal) - xm) / xs
+        f = (features(state, goal, prev) - xm) / xs
         with torch.no_grad():
             o = net(torch.tensor(f, dtype=torch.float32)[None])[0].reshape(a.chunk, -1).numpy()
         out = []
@@ -175,6 +182,7 @@ def main() -> None:
                 print(f"{TASKS[seed % len(TASKS)]} case {seed // len(TASKS)}: goal hand {np.round(goal[:3], 3)} "
                       f"block {np.round(goal[15:18], 3)} gripper {goal[7]:.3f}")
             ok, closest, plan = False, np.inf, []
+            history = [obs["agent_pos"].copy()]
             for step in range(300):
                 if trace and step % 10 == 0:
                     s_ = obs["agent_pos"]
@@ -182,8 +190,10 @@ def main() -> None:
                           f"gripper {s_[7]:.3f}")
                 closest = min(closest, float(np.linalg.norm(obs["agent_pos"][:3] - goal[:3])))
                 if not plan:
-                    plan = query(obs["agent_pos"], goal)[: a.exec]
+                    prev = history[max(0, len(history) - 1 - a.velocity)]
+                    plan = query(obs["agent_pos"], goal, prev)[: a.exec]
                 obs, _, terminated, _, _ = env.step(np.clip(plan.pop(0), ACTION_LOW, ACTION_HIGH))
+                history.append(obs["agent_pos"].copy())
                 if terminated:
                     ok = True
                     break
@@ -208,7 +218,10 @@ def main() -> None:
             d = gen.integers(a.goal_low, a.goal_high + 1, a.batch)
         g = torch.minimum(t + torch.as_tensor(d), end - 1)
         s, goal = st[t][:, keep], st[g][:, keep]
-        x = (torch.cat([s, goal] if a.no_diff else [s, goal, goal - s], -1) - xm_t) / xs_t
+        parts = [s, goal] if a.no_diff else [s, goal, goal - s]
+        if a.velocity:
+            parts.append(s - st[torch.as_tensor(back[t.numpy()])][:, keep])
+        x = (torch.cat(parts, -1) - xm_t) / xs_t
         out = net(x).reshape(a.batch, a.chunk, -1)
         loss = pose_loss(out[..., :-1], yt[t]) + nn.functional.binary_cross_entropy_with_logits(out[..., -1], gt[t])
         opt.zero_grad()

@@ -61,6 +61,9 @@ def build_parser() -> argparse.ArgumentParser:
     from lerobot_lfp.policies.mpc.refit import add_parser as add_mpc_refit
 
     add_mpc_refit(sub)
+    from lerobot_lfp.policies.mpc.plan_prior import add_parser as add_mpc_prior
+
+    add_mpc_prior(sub)
     render = sub.add_parser("render", help="a picture of the desk and a video of expert rollouts")
     render.add_argument("--out", type=Path, required=True)
     render.add_argument("--tasks", default="open_drawer,push_red_button,put_in_shelf,rotate_left")
@@ -250,6 +253,10 @@ def main(argv: list[str] | None = None) -> int:
             from lerobot_lfp.policies.mpc.refit import run as mpc_refit
 
             return mpc_refit(args)
+        elif args.command == "mpc-prior":
+            from lerobot_lfp.policies.mpc.plan_prior import run as mpc_prior
+
+            return mpc_prior(args)
     except (ValueError, FileExistsError, FileNotFoundError) as e:
         print(f"lerobot-lfp: error: {e}", file=sys.stderr)
         return 2

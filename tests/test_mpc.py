@@ -30,7 +30,8 @@ SMALL = {"ensemble_size": 3, "model_hidden_dims": (128, 128), "train_horizon": 5
 
 BAD = [("num_elites", 500), ("horizon", 0), ("n_action_steps", 20), ("planner", "mppi"), ("min_std", 0.0),
        ("image_keys", ["observation.images.front"]), ("cost_weights", {"door": -1.0}), ("goal", "image"),
-       ("goal", "classifier"), ("goal_classifier_hidden_dim", 0), ("goal_classifier_cost", "prob")]
+       ("goal", "classifier"), ("goal_classifier_hidden_dim", 0), ("goal_classifier_cost", "prob"),
+       ("prior_samples", 0), ("prior_policy_path", "/some/lmp")]
 
 
 @pytest.mark.parametrize("field,value", BAD)
@@ -68,6 +69,15 @@ def test_cem_finds_the_minimum_of_a_known_cost_inside_the_bounds():
                           generator=g)
     assert (best - target).abs().max() < 0.05 and best.abs().max() <= 1.0
     assert (mean - target).abs().max() < 0.05
+
+
+def test_cem_first_round_scores_the_given_proposals():
+    target = torch.full((1, 3, 2), 0.7)
+    proposals = torch.stack([torch.full((3, 2), v) for v in (-0.5, 0.7, 0.1)])[None]  # (1, 3, H, A)
+    cost = lambda c: ((c - target[:, None]) ** 2).sum((-1, -2))  # noqa: E731
+    best, _ = cem_plan(cost, torch.zeros(1, 3, 2), 0.6, iterations=1, samples=64, elites=2, min_std=0.01,
+                       first=proposals)
+    torch.testing.assert_close(best, target)  # one round: the best proposal itself, not a Gaussian draw
 
 
 def test_shift_drops_executed_actions_and_repeats_the_last():
@@ -304,3 +314,52 @@ def test_planner_with_a_classifier_goal_moves_the_hand_where_the_examples_have_i
         policy.config.goal, policy.config.goal_tasks, policy.goal_classifiers = "state", None, None
         policy.config.num_iterations, policy.config.num_samples = SMALL.get("num_iterations", 3), SMALL["num_samples"]
         policy.reset()
+
+
+# ----- LMP's plan proposal as the planner's prior (lerobot-lfp mpc-prior) ---------------------------------------
+def test_plan_prior_candidates_replay_the_lmp_chunks(fitted, play_root, tmp_path):
+    """The first round's candidates are the prior lmp's own chunks: composed back into commands they give the lmp's
+    positions and gripper; the saved policy loads its prior again and acts inside the bounds."""
+    from conftest import save_untrained_policy
+    from lerobot.configs.policies import PreTrainedConfig
+
+    from lerobot_lfp.envs.controller import ACTION_HIGH, ACTION_LOW
+    from lerobot_lfp.policies.mpc.modeling_mpc import MPCPolicy
+    from lerobot_lfp.policies.mpc.plan_prior import attach, check_prior_config, prior_chunks
+
+    policy, pre, batch, meta = fitted
+    mpc_dir = tmp_path / "mpc"
+    _, post = make_pre_post_processors(policy.config, dataset_stats=meta.stats)
+    for thing in (policy, pre, post):
+        thing.save_pretrained(mpc_dir)
+    torch.manual_seed(0)
+    lmp_dir = save_untrained_policy("lmp", play_root, "test/play", tmp_path / "lmp", device="cpu")
+    gcbc_cfg = PreTrainedConfig.get_choice_class("gcbc")()
+    with pytest.raises(ValueError, match="must be an lmp"):
+        check_prior_config(gcbc_cfg, policy.config.state_dim, "gcbc_dir")
+    out = attach(str(mpc_dir), str(lmp_dir), str(tmp_path / "with_prior"), samples=8)
+    cfg = PreTrainedConfig.from_pretrained(out)
+    assert cfg.prior_samples == 8 and cfg.prior_state_scale == pytest.approx([1.0] * cfg.state_dim)
+    loaded = MPCPolicy.from_pretrained(out)
+    assert loaded.prior is not None and not any(k.startswith("prior") for k in loaded.state_dict())
+
+    state, raw = batch["observation.state"][:3, 0], batch["observation.ee_pose"][:3, 0]
+    goal = batch["observation.state"][:3, -1]
+    loaded.generator = torch.Generator().manual_seed(3)
+    planned = loaded._prior_candidates(state, goal, raw)  # (3, 8, horizon, 5)
+    chunks = prior_chunks(loaded.prior, state, goal, raw, 8, torch.Generator().manual_seed(3))
+    h = loaded.config.horizon
+    assert planned.shape == (3, 8, h, 5)
+    pose = raw[:, None].expand(-1, 8, -1).reshape(24, 7)
+    for j in range(h):  # compose the planned offsets back, as predict_action_chunk does
+        command = loaded._command(planned[:, :, j].reshape(24, 5), pose)
+        want = chunks[:, :, j].reshape(24, 8)
+        torch.testing.assert_close(command[:, :3], want[:, :3], atol=1e-4, rtol=0)
+        assert torch.equal(command[:, 7] > 0.5, want[:, 7] > 0.5)
+        pose = command[:, :7]
+
+    loaded.reset()
+    obs = {"observation.state": torch.stack([state, goal], 1), "observation.ee_pose": torch.stack([raw, raw], 1)}
+    action = loaded.select_action(obs)
+    assert action.shape == (3, 8)
+    assert (action >= torch.as_tensor(ACTION_LOW)).all() and (action <= torch.as_tensor(ACTION_HIGH)).all()

@@ -399,3 +399,55 @@ def test_cosine_schedule_warms_up_and_ends_at_one_percent_whatever_the_run_lengt
     assert lrs[-1] == pytest.approx(0.01 * cfg.optimizer_lr, rel=0.05)
     with pytest.raises(ValueError, match="lr_schedule 'step' is not one of"):
         PreTrainedConfig.get_choice_class("gcbc")(lr_schedule="step")
+
+
+@pytest.mark.parametrize("network", ["mlp", "rnn"])
+def test_velocity_frames_feed_the_motion_and_train_only_steps_with_k_frames_before(network, play_root, tmp_path):
+    """velocity_frames=k: the scale is the batch's RMS k-frame change; steps < k leave the loss; at run time the
+    network sees s(t) - s(t - k) (zero at an episode's first step), and a saved policy keeps its scale."""
+    k = 2
+    policy, ds = _policy("gcbc", play_root, "t/play", policy_network=network, velocity_frames=k, kappa_low=19,
+                         velocity_dims=8 if network == "rnn" else 0, kappa_high=32,
+                         loss_steps=0, goal_state_difference=True)
+    batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
+    with pytest.raises(ValueError, match="velocity_scale was never fitted"):
+        policy.eval()
+        policy.window_outputs(batch)
+    policy.train()
+    loss, _ = policy.forward(batch)
+    state = batch["observation.state"]
+    width = policy.config.velocity_dims or state.shape[-1]
+    want = (state[:, k:] - state[:, :-k])[..., :width].reshape(-1, width).pow(2).mean(0).sqrt().clamp(min=1e-3)
+    torch.testing.assert_close(policy.velocity_scale, want)
+    if network == "mlp":  # memoryless: an action at a step before k cannot reach the loss
+        changed = {key: (v.clone() if isinstance(v, torch.Tensor) else v) for key, v in batch.items()}
+        changed["action"][:, :k, :3] += 0.05
+        policy.eval()
+        losses = []
+        for b in (batch, changed):
+            torch.manual_seed(0)  # the same kappa draws
+            losses.append(policy.window_outputs(b)["action_loss"])
+        torch.testing.assert_close(losses[1], losses[0])
+
+    pre, post = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
+    goal = {"goal_state": ds[40]["observation.state"][None]}
+    frames = [ds[i]["observation.state"][None] for i in (5, 6, 7)]
+
+    def chunks(pol, order):
+        pol.reset()
+        return [pol.predict_action_chunk(pre({"observation.state": f, "observation.robot_state": goal,
+                                               "task": ["play"]})) for f in order]
+
+    policy.eval()
+    got = chunks(policy, frames)
+    if network == "mlp":  # the same last state after a different motion gives a different chunk
+        assert not torch.allclose(chunks(policy, [frames[1], frames[1], frames[2]])[2], got[2])
+        torch.testing.assert_close(chunks(policy, [frames[2]])[0], chunks(policy, [frames[2], frames[2]])[1])
+    for thing in (policy, pre, post):
+        thing.save_pretrained(tmp_path)
+    loaded = type(policy).from_pretrained(tmp_path)
+    torch.testing.assert_close(loaded.velocity_scale, policy.velocity_scale)
+    for a, b in zip(chunks(loaded, frames), got, strict=True):
+        torch.testing.assert_close(a, b)
+    with pytest.raises(ValueError, match="velocity_frames=16"):
+        PreTrainedConfig.get_choice_class("gcbc")(velocity_frames=16)

@@ -139,6 +139,15 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     continuous_loss_weight: float = 1.0
     # Gaussian noise added to the normalised state while training (calvin_agent uses 0.01).
     state_noise_std: float = 0.0
+    # Motion: also give the policy network s(t) - s(t - k) at every step, k = `velocity_frames` (0: off), in units of
+    # that part's typical k-frame change (fitted from the first training batch). One state does not tell a behaviour's
+    # phase or speed (the hand above a button before or during its descent); its motion does. Trained steps start
+    # k frames into their window; at run time the first k steps of an episode see the motion since its start.
+    velocity_frames: int = 0
+    # The motion of the first `velocity_dims` parts of observation.state only (0: every part). The first 3 are the
+    # hand's position wherever relative actions work (`action_codec`); the quaternion's sign flips and the objects'
+    # rare jumps are left out that way.
+    velocity_dims: int = 0
     # Action chunks (as ACT's): each step predicts its next `chunk_size` actions (relative ones are offsets from
     # that step's pose, entry j scaled by (j + 1) times the relative scales, the controller's reach in j + 1
     # steps); at run time the policy executes `n_action_steps` of each chunk before using a new one (the RNN
@@ -194,6 +203,12 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
                              f"rotation {self.relative_rotation_scale}")
         if not self.sampling_temperature > 0:
             raise ValueError(f"sampling_temperature must be > 0, got {self.sampling_temperature}")
+        if not 0 <= self.velocity_frames < self.kappa_low - self.min_goal_offset:
+            raise ValueError(f"need 0 <= velocity_frames < kappa_low - min_goal_offset (a window must keep a trained "
+                             f"step with k frames before it), got velocity_frames={self.velocity_frames}, "
+                             f"kappa_low={self.kappa_low}, min_goal_offset={self.min_goal_offset}")
+        if self.velocity_dims < 0:
+            raise ValueError(f"velocity_dims must be >= 0, got {self.velocity_dims}")
         if self.state_noise_std < 0 or self.rnn_context < 0:
             raise ValueError(f"need state_noise_std >= 0 and rnn_context >= 0, got {self.state_noise_std}, "
                              f"{self.rnn_context}")

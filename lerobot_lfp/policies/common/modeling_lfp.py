@@ -164,6 +164,12 @@ class SequencePolicyNet(nn.Module):
         cond = e if use_goal else 0
         self.use_difference = use_goal and config.goal_state_difference
         cond += config.state_dim if self.use_difference else 0
+        self.use_velocity = config.velocity_frames > 0
+        if config.velocity_dims > config.state_dim:
+            raise ValueError(f"velocity_dims={config.velocity_dims} exceeds observation.state's "
+                             f"{config.state_dim} dims")
+        self.velocity_width = (config.velocity_dims or config.state_dim) if self.use_velocity else 0
+        cond += self.velocity_width
         if use_plan:
             z = config.latent_dim
             self.recognition = nn.GRU(e, config.recognition_hidden_dim, batch_first=True, bidirectional=True)
@@ -207,10 +213,11 @@ class SequencePolicyNet(nn.Module):
         return self.proposal_head(self.proposal(torch.cat([current, goal], dim=-1)))
 
     def policy_step_inputs(self, features: Tensor, goal: Tensor | None, z: Tensor | None,
-                           task: Tensor | None, difference: Tensor | None = None) -> Tensor:
+                           task: Tensor | None, difference: Tensor | None = None,
+                           velocity: Tensor | None = None) -> Tensor:
         """Concatenate per-step features (B, T, E) with the conditioning, broadcast over T, and the per-step
-        goal - state difference (B, T, D) when the net uses it."""
-        parts = [features] + ([difference] if self.use_difference else [])
+        goal - state difference and motion (B, T, D) when the net uses them."""
+        parts = [features] + ([difference] if self.use_difference else []) + ([velocity] if self.use_velocity else [])
         t = features.shape[1]
         for c in (goal if self.use_goal else None, z if self.use_plan else None,
                   self.task_embedding(task) if self.num_tasks else None):
@@ -239,6 +246,8 @@ class LfpPolicy(PreTrainedPolicy):
         self._scene_columns = self._scene_thresholds = None
         if config.window_sampling == "scene_change" and dataset_meta is not None:
             self._scene_columns, self._scene_thresholds = normalised_move_thresholds(dataset_meta)
+        if config.velocity_frames > 0:  # the typical k-frame change of each part, set by the first training batch
+            self.register_buffer("velocity_scale", torch.zeros(self.net.velocity_width))
         self.reset()
 
     # ----- LeRobot API -----------------------------------------------------------------------------
@@ -253,6 +262,7 @@ class LfpPolicy(PreTrainedPolicy):
         self._chunk_pos: Tensor | None = None  # (B,): the next action of each row's chunk
         self._goal_key: Tensor | None = None  # (B, ...): the goal (and task) each row's chunk was made for
         self._goal_changed: Tensor | None = None  # (B,) bool, this step
+        self._history: list[Tensor] = []  # the last velocity_frames + 1 states of each row (velocity_frames > 0)
 
     def forward(self, batch: dict[str, Tensor], reduction: str = "mean") -> tuple[Tensor, dict]:
         state = batch[OBS_STATE]
@@ -291,6 +301,10 @@ class LfpPolicy(PreTrainedPolicy):
         valid = ~batch.get(f"{ACTION}_is_pad", torch.zeros(b, k, dtype=torch.bool, device=actions.device))
         kappa = window_lengths(valid, cfg.kappa_low, cfg.kappa_high, caps=self._scene_change_caps(batch, valid))
         mask = step_mask(kappa - cfg.min_goal_offset, k) & valid  # steps at least min_goal_offset before the goal
+        if cfg.velocity_frames:  # a trained step's motion needs the frame velocity_frames before it in the window
+            mask = mask & (torch.arange(k, device=mask.device) >= cfg.velocity_frames)
+            if self.training:
+                self._fit_velocity_scale(state, valid)
         drawn = cfg.loss_steps and cfg.policy_network == "mlp"
         steps = loss_steps(mask, cfg.loss_steps) if drawn else None  # (B, n), or every step
         images = self._images(batch)
@@ -321,7 +335,12 @@ class LfpPolicy(PreTrainedPolicy):
         if steps is not None:  # the policy network ran only at the drawn steps (memoryless, so exact)
             mask = torch.ones_like(steps, dtype=torch.bool)
         difference = gather_frame(state, kappa - 1)[:, None] - step_state if self.net.use_difference else None
-        hidden, _ = self.net.rnn(self.net.policy_step_inputs(features, goal, z, task, difference))
+        velocity = None
+        if self.net.use_velocity:
+            at = torch.arange(k, device=state.device).expand(b, -1) if steps is None else steps
+            earlier = gather_steps(state, (at - cfg.velocity_frames).clamp(min=0))
+            velocity = self._velocity(gather_steps(state, at) - earlier)  # masked out of the loss where clamped
+        hidden, _ = self.net.rnn(self.net.policy_step_inputs(features, goal, z, task, difference, velocity))
         continuous, gripper, in_chunk = self._chunk_targets(actions, batch.get(EE_POSE), valid, kappa, steps)
         nll = self.config.continuous_loss_weight * self._action_nll(hidden, continuous, in_chunk)  # (B, T, H)
         accuracy = None
@@ -420,7 +439,14 @@ class LfpPolicy(PreTrainedPolicy):
         if self.use_plan:
             z = self._run_time_plan(features[:, 0], goal)
         difference = (goal_state - current)[:, None] if self.net.use_difference else None
-        hidden = self._rnn_step(self.net.policy_step_inputs(features, goal, z, task, difference))
+        velocity = None
+        if self.net.use_velocity:  # the motion over the last velocity_frames steps (since the episode's start at first)
+            k = self.config.velocity_frames
+            if self._history and self._history[0].shape != current.shape:
+                self._history = []
+            self._history = (self._history + [current])[-(k + 1):]
+            velocity = self._velocity(current - self._history[0])[:, None]
+        hidden = self._rnn_step(self.net.policy_step_inputs(features, goal, z, task, difference, velocity))
         self._steps += 1
         ee_pose = batch.get(EE_POSE)
         if ee_pose is not None and ee_pose.dim() == 3:  # (B, 2, 7) with the goal stacked on
@@ -477,6 +503,23 @@ class LfpPolicy(PreTrainedPolicy):
         return metrics
 
     # ----- helpers ---------------------------------------------------------------------------------
+    @torch.no_grad()
+    def _fit_velocity_scale(self, state: Tensor, valid: Tensor) -> None:
+        """Set `velocity_scale` once, from the first training batch: the RMS k-frame change of each part of the
+        normalised state over the batch's unpadded frames, floored at 1e-3."""
+        if bool(self.velocity_scale.any()):
+            return
+        k = self.config.velocity_frames
+        both = valid[:, k:] & valid[:, :-k]
+        change = (state[:, k:] - state[:, :-k])[both][:, : self.net.velocity_width]
+        if len(change):
+            self.velocity_scale.copy_(change.pow(2).mean(0).sqrt().clamp(min=1e-3))
+
+    def _velocity(self, change: Tensor) -> Tensor:
+        if not bool(self.velocity_scale.any()):
+            raise ValueError("this policy's velocity_scale was never fitted (velocity_frames > 0): train it first")
+        return change[..., : self.net.velocity_width] / self.velocity_scale
+
     def _run_time_plan(self, current: Tensor, goal: Tensor) -> Tensor:
         """The latent plan for this step (the types with a plan override this)."""
         raise NotImplementedError(f"{self.name} has no latent plan")

@@ -73,6 +73,14 @@ class MPCConfig(WindowHooks, PreTrainedConfig):
     goal_tasks: list[str] | None = None
     goal_classifier_hidden_dim: int = 64
     goal_classifier_cost: str = "log_prob"  # per planned state: -log p(success), or "logit": -min(logit, 5)
+    # LMP's plan proposal as the planner's first proposal (`lerobot-lfp mpc-prior`, policies/mpc/plan_prior.py): a
+    # trained lmp (policy_network=mlp) at `prior_policy_path` proposes `prior_samples` plans a planning step, each
+    # decoded into its action chunk; the first round scores those instead of Gaussian draws. `prior_state_scale` and
+    # `prior_state_shift` map this policy's normalised state into the prior's (set by the command).
+    prior_policy_path: str | None = None
+    prior_samples: int = 32
+    prior_state_scale: list[float] | None = None
+    prior_state_shift: list[float] | None = None
     # observation.state's names, which the weights above are resolved against: filled from the dataset when the
     # policy is made, and saved with it, so a saved policy takes new weights (`--policy.cost_weights=...`).
     state_names: list[str] | None = None
@@ -128,6 +136,17 @@ class MPCConfig(WindowHooks, PreTrainedConfig):
             raise ValueError(f"goal_classifier_hidden_dim must be >= 1, got {self.goal_classifier_hidden_dim}")
         if self.image_keys:
             raise ValueError(f"mpc plans on observation.state only; got image_keys={self.image_keys}")
+        if self.prior_samples < 1:
+            raise ValueError(f"prior_samples must be >= 1, got {self.prior_samples}")
+        if self.prior_policy_path is not None:
+            if self.prior_state_scale is None or self.prior_state_shift is None:
+                raise ValueError(f"prior_policy_path={self.prior_policy_path!r} needs prior_state_scale and "
+                                 "prior_state_shift: attach the prior with `lerobot-lfp mpc-prior --policy-path <mpc> "
+                                 "--prior-path <lmp> --output-dir <dir>`")
+            if self.num_elites > self.prior_samples + 1:
+                raise ValueError(f"num_elites ({self.num_elites}) must be <= prior_samples + 1 "
+                                 f"({self.prior_samples + 1}): the first round scores the prior's plans and the "
+                                 "warm start")
 
     # ----- windows, as lerobot-lfp train's in-memory sampler and LeRobot's loader read them -----------------
     @property

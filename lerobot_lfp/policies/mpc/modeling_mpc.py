@@ -22,6 +22,7 @@ from lerobot_lfp.policies.mpc.configuration_mpc import MPCConfig
 from lerobot_lfp.policies.mpc.cost import goal_cost, state_weights
 from lerobot_lfp.policies.mpc.dynamics import EnsembleDynamics
 from lerobot_lfp.policies.mpc.goal_classifier import GoalClassifiers, classifier_cost
+from lerobot_lfp.policies.mpc.plan_prior import chunks_to_planned, load_prior, prior_chunks
 from lerobot_lfp.policies.mpc.planner import cem_plan, shift
 
 MODEL_ACTION_DIM = 7  # the codec's relative action: position offset, rotation vector, gripper in [-1, 1]
@@ -66,6 +67,9 @@ class MPCPolicy(PreTrainedPolicy):
                                                  config.goal_classifier_hidden_dim)
                                  if config.goal == "classifier" else None)
         self.generator: torch.Generator | None = None
+        self.__dict__["prior"] = None  # kept out of the module tree: its weights stay in its own checkpoint
+        if config.prior_policy_path is not None:
+            self.attach_prior(load_prior(config.prior_policy_path, config.state_dim))
         self.reset()
 
     # ----- LeRobot API -----------------------------------------------------------------------------
@@ -74,7 +78,7 @@ class MPCPolicy(PreTrainedPolicy):
 
     def reset(self) -> None:
         self._plan: Tensor | None = None  # (B, H, 5): the warm start for the next planning step
-        self._queue: Tensor | None = None  # (B, n, 5): planned actions not executed yet
+        self._queue: Tensor | None = None  # (B, n, 8): planned commands not executed yet
         self._queue_pos = 0
         self._goal: Tensor | None = None
         self._task: Tensor | None = None  # (B,) goal=classifier: each row's task index
@@ -128,27 +132,22 @@ class MPCPolicy(PreTrainedPolicy):
             self._plan = None  # a new goal (a chain's next one): the old plan's warm start is for the old goal
         self._goal = goal
         if changed or self._queue is None or self._queue_pos >= self._queue.shape[1]:
-            plan = self.plan(current, goal)
-            self._queue, self._queue_pos = plan[:, : self.config.n_action_steps], 0
-        step = self._queue[:, self._queue_pos]
+            plan = self.plan(current, goal, ee_pose)
+            self._queue, self._queue_pos = self._compose(plan[:, : self.config.n_action_steps], ee_pose), 0
+        action = self._queue[:, self._queue_pos]
         self._queue_pos += 1
-        return self._command(step, ee_pose)
+        return action
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor]) -> Tensor:
-        """The whole planned sequence (B, horizon, 8) as absolute commands, each offset composed onto the last."""
+        """The whole planned sequence (B, horizon, 8) as absolute commands (`_compose`)."""
         self.eval()
         current, goal, pose = self._inputs(batch)
-        plan = self.plan(current, goal)
-        out = []
-        for h in range(plan.shape[1]):
-            action = self._command(plan[:, h], pose)
-            out.append(action)
-            pose = action[:, :7]  # the controller reaches a command within one step's reach
-        return torch.stack(out, dim=1)
+        return self._compose(self.plan(current, goal, pose), pose)
 
-    def plan(self, current: Tensor, goal: Tensor) -> Tensor:
-        """(B, D) normalised state and goal -> (B, horizon, 5) planned actions; keeps the warm start."""
+    def plan(self, current: Tensor, goal: Tensor, ee_pose: Tensor | None = None) -> Tensor:
+        """(B, D) normalised state and goal -> (B, horizon, 5) planned actions; keeps the warm start. `ee_pose` (B, 7),
+        the raw pose, is needed with a plan prior (its chunks are decoded from it)."""
         cfg = self.config
         self._check_trained()
         b = current.shape[0]
@@ -165,8 +164,9 @@ class MPCPolicy(PreTrainedPolicy):
             logits = self.goal_classifiers.task_logits(self._task, self._start, predicted.transpose(0, 1))
             return classifier_cost(logits.transpose(0, 1), cfg.terminal_weight, cfg.goal_classifier_cost)
 
+        first = None if self.prior is None else self._prior_candidates(current, goal, ee_pose)
         best, mean = cem_plan(cost, self._plan, cfg.initial_std, cfg.num_iterations, cfg.num_samples,
-                              cfg.num_elites, cfg.min_std, self.generator)
+                              cfg.num_elites, cfg.min_std, self.generator, first)
         self._plan = shift(mean, cfg.n_action_steps)
         return best
 
@@ -203,6 +203,29 @@ class MPCPolicy(PreTrainedPolicy):
         self.goal_classifiers = classifiers
         self.reset()
 
+    def attach_prior(self, prior) -> None:
+        """Draw the first round's candidates from this lmp's plan proposal (`config.prior_*` must be set)."""
+        cfg = self.config
+        if cfg.prior_state_scale is None or cfg.prior_state_shift is None:
+            raise ValueError("set prior_state_scale and prior_state_shift first (`lerobot-lfp mpc-prior` does)")
+        if len(cfg.prior_state_scale) != cfg.state_dim or len(cfg.prior_state_shift) != cfg.state_dim:
+            raise ValueError(f"prior_state_scale / prior_state_shift have {len(cfg.prior_state_scale)} / "
+                             f"{len(cfg.prior_state_shift)} entries; the state has {cfg.state_dim}")
+        self.__dict__["prior"] = prior
+        self.reset()
+
+    def _prior_candidates(self, current: Tensor, goal: Tensor, ee_pose: Tensor | None) -> Tensor:
+        """(B, prior_samples, horizon, 5): the prior's chunks for this state and goal, as planned actions."""
+        cfg = self.config
+        if ee_pose is None:
+            raise ValueError("planning with a plan prior needs the raw end-effector pose (observation.ee_pose)")
+        prior = self.prior.to(current.device)
+        scale = torch.as_tensor(cfg.prior_state_scale, dtype=current.dtype, device=current.device)
+        offset = torch.as_tensor(cfg.prior_state_shift, dtype=current.dtype, device=current.device)
+        chunks = prior_chunks(prior, current * scale + offset, goal * scale + offset, ee_pose, cfg.prior_samples,
+                              self.generator)
+        return chunks_to_planned(chunks, ee_pose, self.codec, cfg.horizon)
+
     def generate_model_card(self, dataset_repo_id: str, model_type: str, license: str | None,
                             tags: list[str] | None):
         from lerobot_lfp.hub.model_card import card_head
@@ -235,6 +258,17 @@ class MPCPolicy(PreTrainedPolicy):
     def _check_trained(self) -> None:
         if not bool(self.model.change_scale.any()):
             raise ValueError("this mpc model was never trained (its change scale is unset): train it first")
+
+    def _compose(self, planned: Tensor, ee_pose: Tensor) -> Tensor:
+        """(B, n, 5) planned actions from the pose (B, 7) -> (B, n, 8) absolute commands, each offset composed onto the
+        command before it, as the model rolled them out. Executing several planned actions each from the hand's
+        actual pose instead would add up the controller's lag behind its commands."""
+        out = []
+        for h in range(planned.shape[1]):
+            action = self._command(planned[:, h], ee_pose)
+            out.append(action)
+            ee_pose = action[:, :7]
+        return torch.stack(out, dim=1)
 
     def _command(self, planned: Tensor, ee_pose: Tensor) -> Tensor:
         """(B, 5) planned action -> (B, 8) the env's absolute command, inside the playground's action box."""

@@ -13,19 +13,24 @@ from torch import Tensor
 
 
 def cem_plan(cost: Callable[[Tensor], Tensor], mean: Tensor, std: float, iterations: int, samples: int,
-             elites: int, min_std: float, generator: torch.Generator | None = None) -> tuple[Tensor, Tensor]:
+             elites: int, min_std: float, generator: torch.Generator | None = None,
+             first: Tensor | None = None) -> tuple[Tensor, Tensor]:
     """Refine `mean` (B, H, A) for `iterations` rounds: (the cheapest sequence of the last round, the final mean).
 
     Each round draws `samples` sequences around the current Gaussian (the mean itself is always one of them), keeps
-    the `elites` cheapest and refits the Gaussian to them.
+    the `elites` cheapest and refits the Gaussian to them. `first` (B, M, H, A), when given, replaces the first
+    round's draws: proposals from elsewhere (a plan prior) scored beside the mean.
     """
     b, h, a = mean.shape
     sd = torch.full_like(mean, std)
     best = mean
-    for _ in range(iterations):
-        noise = torch.randn(b, samples, h, a, generator=generator, dtype=mean.dtype, device=mean.device)
-        noise[:, 0] = 0.0  # the current mean competes too
-        candidates = (mean[:, None] + sd[:, None] * noise).clamp(-1.0, 1.0)
+    for i in range(iterations):
+        if i == 0 and first is not None:
+            candidates = torch.cat([mean[:, None], first], dim=1).clamp(-1.0, 1.0)
+        else:
+            noise = torch.randn(b, samples, h, a, generator=generator, dtype=mean.dtype, device=mean.device)
+            noise[:, 0] = 0.0  # the current mean competes too
+            candidates = (mean[:, None] + sd[:, None] * noise).clamp(-1.0, 1.0)
         costs = cost(candidates)  # (B, N)
         order = costs.argsort(dim=1)[:, :elites]
         elite = candidates.gather(1, order[:, :, None, None].expand(-1, -1, h, a))
