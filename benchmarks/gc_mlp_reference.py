@@ -54,6 +54,11 @@ def main() -> None:
     p.add_argument("--exec", type=int, default=1, help="run-time: execute this many of each chunk before re-querying")
     p.add_argument("--fixed-scale", action="store_true",
                    help="targets over the policies' fixed relative scales (5 cm, 0.35 rad), not standardised")
+    p.add_argument("--reach-scale", action="store_true",
+                   help="relative targets as the policies' codec makes them: entry j over (j + 1) x (5 cm, 0.35 rad), "
+                        "clamped to [-1, 1], instead of standardised per dimension")
+    p.add_argument("--pose-weight", type=float, default=1.0, help="weight of the pose MSE against the gripper's "
+                   "cross-entropy (the policies' continuous_loss_weight)")
     p.add_argument("--keep", default="all", help="state dims fed in (state and goal), e.g. 0-7,15-29")
     p.add_argument("--until-event", type=int, default=0, help="goals d ~ U{goal_low..H(t)} instead, H(t) the frames "
                    "to the end of the first scene change (block, door, drawer, lights) ending >= goal_low ahead, "
@@ -123,10 +128,13 @@ def main() -> None:
     x_probe = features(s_all[probe_t], s_all[probe_g], s_all[back[probe_t]])
     xm, xs = x_probe.mean(0), x_probe.std(0) + 1e-3
     ym, ys = y_all.mean(0), y_all.std(0) + 1e-3
-    if a.fixed_scale:
+    if a.fixed_scale or a.reach_scale:
         ym, ys = np.zeros(6, np.float32), np.array([0.05] * 3 + [0.35] * 3, np.float32)
+    # (H, 6): each chunk entry's scale; the policies' codec scales entry j by j + 1 and clamps
+    ys_rows = np.outer(np.arange(1, a.chunk + 1), ys).astype(np.float32) if a.reach_scale else np.tile(ys, (a.chunk, 1))
     st = torch.tensor(s_all)
-    yt = torch.tensor((y_chunk - ym) / ys)
+    scaled = (y_chunk - ym) / ys_rows
+    yt = torch.tensor(np.clip(scaled, -1.0, 1.0) if a.reach_scale else scaled)
     gt = torch.tensor(grip_all)
     xm_t, xs_t = torch.tensor(xm, dtype=torch.float32), torch.tensor(xs, dtype=torch.float32)
 
@@ -159,8 +167,8 @@ def main() -> None:
         with torch.no_grad():
             o = net(torch.tensor(f, dtype=torch.float32)[None])[0].reshape(a.chunk, -1).numpy()
         out = []
-        for row in o:
-            pred = pose_of(torch.as_tensor(row[:-1])).numpy() * ys + ym
+        for j, row in enumerate(o):
+            pred = pose_of(torch.as_tensor(row[:-1])).numpy() * ys_rows[j] + ym
             act = np.empty(8, np.float32)
             if a.abs:
                 act[:7] = pred
@@ -223,7 +231,8 @@ def main() -> None:
             parts.append(s - st[torch.as_tensor(back[t.numpy()])][:, keep])
         x = (torch.cat(parts, -1) - xm_t) / xs_t
         out = net(x).reshape(a.batch, a.chunk, -1)
-        loss = pose_loss(out[..., :-1], yt[t]) + nn.functional.binary_cross_entropy_with_logits(out[..., -1], gt[t])
+        loss = a.pose_weight * pose_loss(out[..., :-1], yt[t]) + \
+            nn.functional.binary_cross_entropy_with_logits(out[..., -1], gt[t])
         opt.zero_grad()
         loss.backward()
         opt.step()

@@ -64,9 +64,11 @@ def table(rows: list[dict]) -> str:
 
 
 GC_MLP_FIELDS = ("seed", "minutes", "goal_low", "goal_high", "steps", "batch", "hidden", "layers", "head", "chunk",
-                 "exec", "keep", "abs", "no_diff", "fixed_scale", "until_event", "event_mix", "velocity")
+                 "exec", "keep", "abs", "no_diff", "fixed_scale", "until_event", "event_mix", "velocity", "reach_scale",
+                 "pose_weight")
 GC_MLP_DEFAULTS = {"seed": 0, "head": "mse", "chunk": 1, "exec": 1, "keep": "all", "abs": False, "no_diff": False,
-                   "fixed_scale": False, "until_event": 0, "event_mix": 1.0, "velocity": 0}
+                   "fixed_scale": False, "until_event": 0, "event_mix": 1.0, "velocity": 0, "reach_scale": False,
+                   "pose_weight": 1.0}
 
 
 def gc_mlp_table(rows: list[dict]) -> str:

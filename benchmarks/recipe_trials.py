@@ -70,7 +70,7 @@ def build(policy_type: str, overrides: dict, states: list[np.ndarray], actions: 
     from lerobot.configs.types import FeatureType, PolicyFeature
 
     import lerobot_lfp
-    from lerobot_lfp.data.scene_changes import stream_horizons
+    from lerobot_lfp.data.scene_changes import mix_short_windows, stream_horizons
     from lerobot_lfp.data.windows import InMemoryWindows
     from lerobot_lfp.envs.scene import STATE_NAMES
     from lerobot_lfp.policies.common.processor_lfp import make_lfp_pre_post_processors
@@ -99,6 +99,7 @@ def build(policy_type: str, overrides: dict, states: list[np.ndarray], actions: 
     max_kappa = None
     if cfg.window_sampling == "scene_change":
         max_kappa = stream_horizons(s_all, ends - lengths, ends, STATE_NAMES, cfg.kappa_low, cfg.kappa_high)
+        max_kappa = mix_short_windows(max_kappa, cfg.short_window_share, cfg.short_kappa_high)
     windows = InMemoryWindows(state=s_all, action=a_all, episode_from=ends - lengths, episode_to=ends,
                               tasks=tasks, frame_task_index=frame_task_index, kappa_low=cfg.kappa_low,
                               kappa_high=cfg.kappa_high,
@@ -171,6 +172,10 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=2000)
     p.add_argument("--batch-size", type=int, default=64)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--data-seed", type=int, default=None,
+                   help="the simulated data's seed (default: --seed); set it to vary only the training seed")
+    p.add_argument("--eval-seed", type=int, default=None,
+                   help="the first validation case (default: --seed), cases eval_seed..eval_seed + cases - 1")
     p.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE", help="policy config overrides")
     p.add_argument("--variants", nargs="*", default=[], metavar="JSON",
                    help="run-time settings to validate the same trained policy under as well, e.g. "
@@ -190,10 +195,12 @@ def main() -> None:
     np.random.seed(a.seed)
     overrides = {k: parse_value(v) for k, v in (s.split("=", 1) for s in a.set)}
     on_play = a.policy in ("gcbc", "lmp")
+    data_seed = a.seed if a.data_seed is None else a.data_seed
+    eval_seed = a.seed if a.eval_seed is None else a.eval_seed
     t0 = time.time()
     episode_tasks = None
     if on_play:
-        states, actions = simulate("play", a.play_minutes, a.seed)
+        states, actions = simulate("play", a.play_minutes, data_seed)
     elif a.policy == "mtbc":  # the demos of every task, each episode labelled with its task
         states, actions, episode_tasks = [], [], []
         for task in TASKS:
@@ -209,7 +216,7 @@ def main() -> None:
 
     def validate_at(step: int):
         def run():
-            curve[step] = validate(policy, pre, post, tasks, a.cases, a.seed)["average"]
+            curve[step] = validate(policy, pre, post, tasks, a.cases, eval_seed)["average"]
             print(f"  step {step}: average {100 * curve[step]:.1f}%", flush=True)
         return run
 
@@ -218,21 +225,22 @@ def main() -> None:
                     callbacks={s: validate_at(s) for s in a.val_at})
     train_s = time.time() - t1
     t2 = time.time()
-    success = validate(policy, pre, post, tasks, a.cases, a.seed)
+    success = validate(policy, pre, post, tasks, a.cases, eval_seed)
     variants = {}
     for v in a.variants:
         changes = json.loads(v)
         saved = {k: getattr(cfg, k) for k in changes}
         for k, val in changes.items():
             setattr(cfg, k, val)
-        variants[v] = validate(policy, pre, post, tasks, a.cases, a.seed)
+        variants[v] = validate(policy, pre, post, tasks, a.cases, eval_seed)
         for k, val in saved.items():
             setattr(cfg, k, val)
         print(f"  variant {v}: average {100 * variants[v]['average']:.1f}%", flush=True)
     curve[a.steps] = success["average"]
     row = {"name": a.name, "policy": a.policy, "set": overrides, "steps": a.steps, "batch_size": a.batch_size,
            "data": (f"play {a.play_minutes} min" if on_play else f"{a.demos} demos of "
-                    + ("each task" if episode_tasks else a.task)), "seed": a.seed,
+                    + ("each task" if episode_tasks else a.task)), "seed": a.seed, "data_seed": data_seed,
+           "eval_seed": eval_seed,
            "cases": a.cases, "val_success": success, "variants": variants, "curve": curve,
            "last": history[-1],
            "train_s": round(train_s, 1),

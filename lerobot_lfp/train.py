@@ -131,7 +131,9 @@ def make_window_dataset(cfg, holdout: float = 0.0, held_out: dict | None = None)
                                             video_backend=cfg.dataset.video_backend if cameras else "pyav",
                                             kappa_low=cfg.policy.kappa_low, kappa_high=cfg.policy.kappa_high,
                                             episodes=episodes, seed=seed, window_frames=cfg.policy.window_frames,
-                                            window_sampling=cfg.policy.window_sampling)
+                                            window_sampling=cfg.policy.window_sampling,
+                                            short_window_share=cfg.policy.short_window_share,
+                                            short_kappa_high=cfg.policy.short_kappa_high)
 
     selected = None if cfg.dataset.episodes is None and not val_episodes else train_episodes
     windows = windows_of(selected, cfg.seed or 0)

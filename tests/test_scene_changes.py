@@ -90,3 +90,32 @@ def test_sampler_bounds_every_window(play_root):
     uniform = InMemoryWindows.from_lerobot("test/play", play_root, kappa_low=17, kappa_high=200, seed=3)
     longer = uniform.sample_batch(4000, torch.Generator().manual_seed(0))["window_length"].float().mean()
     assert longer > ds.sample_batch(4000, torch.Generator().manual_seed(0))["window_length"].float().mean()
+
+
+def test_short_windows_mixed_into_scene_change_ones(play_root):
+    """short_window_share: that share of start frames is capped at short_kappa_high, the rest keep their scene change."""
+    from lerobot.configs.policies import PreTrainedConfig
+
+    import lerobot_lfp
+    from lerobot_lfp.data.scene_changes import mix_short_windows
+
+    lerobot_lfp.register()
+
+    horizons = np.full(10_000, 150)
+    mixed = mix_short_windows(horizons, 0.5, 33, seed=1)
+    assert set(np.unique(mixed)) == {33, 150} and abs((mixed == 33).mean() - 0.5) < 0.02
+    assert mix_short_windows(horizons, 0.0, 33) is horizons
+    with pytest.raises(ValueError, match="short_window_share must be in"):
+        mix_short_windows(horizons, 1.5, 33)
+    kw = dict(kappa_low=17, kappa_high=200, seed=3, window_sampling="scene_change")
+    ds = InMemoryWindows.from_lerobot("test/play", play_root, short_window_share=0.5, short_kappa_high=33, **kw)
+    full = InMemoryWindows.from_lerobot("test/play", play_root, **kw)
+    kappa = ds.sample_batch(4000, torch.Generator().manual_seed(0))["window_length"]
+    long_kappa = full.sample_batch(4000, torch.Generator().manual_seed(0))["window_length"]
+    assert (kappa <= 33).float().mean() > (long_kappa <= 33).float().mean() + 0.2
+    assert kappa.max() > 33  # the other half still reach their scene change
+    gcbc = PreTrainedConfig.get_choice_class("gcbc")
+    with pytest.raises(ValueError, match="short_window_share=0.5 mixes short windows into scene-change"):
+        gcbc(short_window_share=0.5, window_sampling="uniform")
+    with pytest.raises(ValueError, match="short_kappa_high=300"):
+        gcbc(short_window_share=0.5, short_kappa_high=300)

@@ -90,3 +90,15 @@ def stream_horizons(state: np.ndarray, episode_from: Sequence[int], episode_to: 
                     state_names: Sequence[str], low: int, cap: int) -> np.ndarray:
     """`scene_change_horizons` of raw (unnormalised) play whose state columns have these names."""
     return scene_change_horizons(state, episode_from, episode_to, *object_thresholds(state_names), low, cap)
+
+
+def mix_short_windows(horizons: np.ndarray, share: float, short_cap: int, seed: int = 0) -> np.ndarray:
+    """Horizons with a random `share` of frames capped at `short_cap`: windows starting there are short uniform ones
+    (kappa ~ U{low..short_cap}), the rest reach to their scene change. The reference MLP's 50/50 goal mix
+    (`benchmarks/gc_mlp_reference.py --event-mix`); the frames are chosen once, by `seed`."""
+    if not 0.0 <= share <= 1.0:
+        raise ValueError(f"short_window_share must be in [0, 1], got {share}")
+    if share == 0.0:
+        return horizons
+    short = np.random.default_rng(seed).random(len(horizons)) < share
+    return np.where(short, np.minimum(horizons, short_cap), horizons)

@@ -49,7 +49,7 @@ import torch
 from lerobot_lfp.data.cache_home import dataset_cache_dir
 from lerobot_lfp.data.camera_cache import load_or_build_image_cache, resolve_image_keys
 from lerobot_lfp.data.frames import ACTION_KEY, STATE_KEY, read_frames
-from lerobot_lfp.data.scene_changes import check_window_sampling, stream_horizons
+from lerobot_lfp.data.scene_changes import check_window_sampling, mix_short_windows, stream_horizons
 from lerobot_lfp.data.window_hash import MASK, splitmix64, splitmix64_int, uniform01
 
 logger = logging.getLogger(__name__)
@@ -211,13 +211,16 @@ class InMemoryWindows(torch.utils.data.Dataset):
         episodes: Sequence[int] | None = None,
         window_frames: int | None = None,
         window_sampling: str = "uniform",
+        short_window_share: float = 0.0,
+        short_kappa_high: int = 33,
     ) -> InMemoryWindows:
         """Load a LeRobot v3.0 dataset stored at ``root`` (no network).
 
         ``image_keys``: cameras to load, as ``observation.images.<cam>`` or ``<cam>``; None = state only.
         ``episodes``: a subset of episode indices (e.g. a train/validation split); None = all.
         ``window_sampling``: "uniform" (kappa ~ U{kappa_low..kappa_high}, the paper's) or "scene_change"
-        (kappa bounded by the end of the first scene change after the start, `lerobot_lfp.data.scene_changes`).
+        (kappa bounded by the end of the first scene change after the start, `lerobot_lfp.data.scene_changes`);
+        with scene-change windows, `short_window_share` of the start frames draw kappa up to `short_kappa_high` only.
         """
         from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
 
@@ -256,6 +259,7 @@ class InMemoryWindows(torch.utils.data.Dataset):
         if window_sampling == "scene_change":
             names = features[STATE_KEY].get("names") or []
             max_kappa = stream_horizons(state, ep_from, ep_to, names, kappa_low, kappa_high)
+            max_kappa = mix_short_windows(max_kappa, short_window_share, short_kappa_high, seed)
 
         images, paths = {}, {}
         t1 = time.perf_counter()

@@ -90,6 +90,10 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     # by the end of the first scene change that ends at least kappa_low frames after the window's start
     # (`lerobot_lfp.data.scene_changes`; needs the playground's object coordinates in observation.state).
     window_sampling: str = "uniform"
+    # With scene-change windows: this share of the windows (by start frame) draw kappa from U{kappa_low..
+    # short_kappa_high} instead, short goals beside the long ones (the reference MLP's 50/50 goal mix).
+    short_window_share: float = 0.0
+    short_kappa_high: int = 33
     # Steps closer than this to the window's goal frame are left out of the loss, so every trained step sees a
     # goal at least this many steps ahead (0: every step up to the goal, the paper's).
     min_goal_offset: int = 0
@@ -186,6 +190,14 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
             raise ValueError(f"need 0 <= min_goal_offset < kappa_low, got min_goal_offset={self.min_goal_offset}, "
                              f"kappa_low={self.kappa_low}")
         check_window_sampling(self.window_sampling)
+        if not 0.0 <= self.short_window_share <= 1.0:
+            raise ValueError(f"short_window_share must be in [0, 1], got {self.short_window_share}")
+        if self.short_window_share > 0 and self.window_sampling != "scene_change":
+            raise ValueError(f"short_window_share={self.short_window_share} mixes short windows into scene-change "
+                             f"ones; window_sampling is {self.window_sampling!r}")
+        if self.short_window_share > 0 and not self.kappa_low <= self.short_kappa_high <= self.kappa_high:
+            raise ValueError(f"need kappa_low <= short_kappa_high <= kappa_high, got short_kappa_high="
+                             f"{self.short_kappa_high}, kappa {self.kappa_low}..{self.kappa_high}")
         if self.action_head not in ACTION_HEADS:
             raise ValueError(f"action_head {self.action_head!r} is not one of {ACTION_HEADS}")
         if self.action_sampling not in ACTION_SAMPLING:

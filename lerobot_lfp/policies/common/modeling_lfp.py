@@ -364,8 +364,11 @@ class LfpPolicy(PreTrainedPolicy):
         b, k = state.shape[:2]
         starts = np.arange(b) * k
         caps = scene_change_horizons(state.reshape(b * k, -1), starts, starts + k, self._scene_columns,
-                                     self._scene_thresholds, self.config.kappa_low, self.config.kappa_high)
-        return torch.from_numpy(caps[starts])
+                                     self._scene_thresholds, self.config.kappa_low, self.config.kappa_high)[starts]
+        share = self.config.short_window_share  # short uniform windows mixed in, drawn per window here
+        short = torch.rand(b) < share if share > 0 else torch.zeros(b, dtype=torch.bool)
+        return torch.where(short, torch.from_numpy(caps).clamp(max=self.config.short_kappa_high),
+                           torch.from_numpy(caps))
 
     def _chunk_targets(self, actions: Tensor, ee_pose: Tensor | None, valid: Tensor, kappa: Tensor,
                        steps: Tensor | None = None) -> tuple[Tensor, Tensor | None, Tensor]:

@@ -165,6 +165,14 @@ class MPCConfig(WindowHooks, PreTrainedConfig):
     def window_sampling(self) -> str:
         return "uniform"
 
+    @property
+    def short_window_share(self) -> float:
+        return 0.0
+
+    @property
+    def short_kappa_high(self) -> int:
+        return self.window_frames
+
     # ----- LeRobot hooks: the delta indices, optimizer and state / action sizes are WindowHooks' -----------
     def validate_features(self) -> None:
         if ACTION not in self.output_features or OBS_STATE not in self.input_features:
