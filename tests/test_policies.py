@@ -451,3 +451,32 @@ def test_velocity_frames_feed_the_motion_and_train_only_steps_with_k_frames_befo
         torch.testing.assert_close(a, b)
     with pytest.raises(ValueError, match="velocity_frames=16"):
         PreTrainedConfig.get_choice_class("gcbc")(velocity_frames=16)
+
+
+def test_standard_relative_targets_are_offsets_over_a_fitted_scale(play_root, tmp_path):
+    """relative_targets='standard': targets are the raw offsets over each dimension's RMS next-action offset, not
+    reach-scaled; decoding a target gives its action back; the scale is saved with the policy."""
+    from lerobot_lfp.policies.common.modeling_lfp import STANDARD_CODEC_SCALE
+    from lerobot_lfp.policies.common.processor_lfp import EE_POSE
+
+    policy, ds = _policy("gcbc", play_root, "t/play", relative_targets="standard", kappa_high=32)
+    batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
+    with pytest.raises(ValueError, match="target_scale was never fitted"):
+        policy._target_scale()
+    policy.train()
+    policy.forward(batch)
+    scale = policy.target_scale.clone()
+    assert scale.shape == (6,) and (scale > 0).all()
+    valid = torch.ones(3, 33, dtype=torch.bool)
+    continuous, _, _ = policy._chunk_targets(batch["action"], batch[EE_POSE], valid, torch.tensor([33, 33, 33]))
+    pose = batch[EE_POSE][:, 5]
+    want = batch["action"][:, 5 + 7, :3] - pose[:, :3]  # entry 7 of step 5: the raw offset, no (j + 1)
+    torch.testing.assert_close(continuous[:, 5, 7, :3] * STANDARD_CODEC_SCALE, want, atol=1e-6, rtol=0)
+    back = policy.net.codec.decode((continuous[:, 5] / scale) * scale, None, pose[:, None])
+    torch.testing.assert_close(back[..., :3], batch["action"][:, 5:5 + 16, :3], atol=1e-5, rtol=0)
+    pre, post = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
+    for thing in (policy, pre, post):
+        thing.save_pretrained(tmp_path)
+    torch.testing.assert_close(type(policy).from_pretrained(tmp_path).target_scale, scale)
+    with pytest.raises(ValueError, match="relative_targets='standard' scales relative MSE targets"):
+        PreTrainedConfig.get_choice_class("gcbc")(relative_targets="standard", action_head="gmm")

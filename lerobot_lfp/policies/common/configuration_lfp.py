@@ -121,6 +121,11 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     action_space: str = "relative"
     relative_position_scale: float = 0.05
     relative_rotation_scale: float = 0.35
+    # How relative targets are scaled (MSE head): "reach", each chunk entry j over (j + 1) x the scales above and
+    # clamped to [-1, 1]; "standard", the offsets as they are over each dimension's RMS next-action offset (fitted
+    # from the first training batch, `target_scale`), not clamped, so entries further ahead weigh more (the
+    # reference MLP's standardised targets).
+    relative_targets: str = "reach"
     # Gripper: a separate open/closed logit with binary cross-entropy ("binary"), or one more continuous
     # dimension of the action head ("continuous", the paper).
     gripper_head: str = "binary"
@@ -208,6 +213,11 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
             raise ValueError(f"loss_steps must be >= 0, got {self.loss_steps}")
         if self.action_space not in ACTION_SPACES:
             raise ValueError(f"action_space {self.action_space!r} is not one of {ACTION_SPACES}")
+        if self.relative_targets not in ("reach", "standard"):
+            raise ValueError(f"relative_targets {self.relative_targets!r} is not 'reach' or 'standard'")
+        if self.relative_targets == "standard" and (self.action_space != "relative" or self.action_head != "mse"):
+            raise ValueError(f"relative_targets='standard' scales relative MSE targets; got action_space="
+                             f"{self.action_space!r}, action_head={self.action_head!r}")
         if self.gripper_head not in GRIPPER_HEADS:
             raise ValueError(f"gripper_head {self.gripper_head!r} is not one of {GRIPPER_HEADS}")
         if self.relative_position_scale <= 0 or self.relative_rotation_scale <= 0:

@@ -131,7 +131,13 @@ class GaussianFromFeatures(nn.Module):
         return mu, log_std.clamp(self.min_log_std, self.max_log_std)
 
 
+STANDARD_CODEC_SCALE = 4.0  # relative_targets="standard": raw offsets, clamped only past 4 m / 4 rad
+
+
 def make_codec(config: LfpConfig) -> ActionCodec:
+    if config.relative_targets == "standard":
+        return ActionCodec(config.action_space, config.gripper_head == "binary", STANDARD_CODEC_SCALE,
+                           STANDARD_CODEC_SCALE, config.action_dim)
     return ActionCodec(config.action_space, config.gripper_head == "binary", config.relative_position_scale,
                        config.relative_rotation_scale, config.action_dim)
 
@@ -248,6 +254,9 @@ class LfpPolicy(PreTrainedPolicy):
             self._scene_columns, self._scene_thresholds = normalised_move_thresholds(dataset_meta)
         if config.velocity_frames > 0:  # the typical k-frame change of each part, set by the first training batch
             self.register_buffer("velocity_scale", torch.zeros(self.net.velocity_width))
+        self.standard_targets = config.relative_targets == "standard"
+        if self.standard_targets:  # each dimension's RMS next-action offset, set by the first training batch
+            self.register_buffer("target_scale", torch.zeros(self.net.codec.continuous_dim))
         self.reset()
 
     # ----- LeRobot API -----------------------------------------------------------------------------
@@ -342,6 +351,11 @@ class LfpPolicy(PreTrainedPolicy):
             velocity = self._velocity(gather_steps(state, at) - earlier)  # masked out of the loss where clamped
         hidden, _ = self.net.rnn(self.net.policy_step_inputs(features, goal, z, task, difference, velocity))
         continuous, gripper, in_chunk = self._chunk_targets(actions, batch.get(EE_POSE), valid, kappa, steps)
+        if self.standard_targets:
+            if self.training and not bool(self.target_scale.any()):
+                first = continuous[..., 0, :][in_chunk[..., 0]]  # every trained step's next action
+                self.target_scale.copy_(first.pow(2).mean(0).sqrt().clamp(min=1e-6).detach())
+            continuous = continuous / self._target_scale()
         nll = self.config.continuous_loss_weight * self._action_nll(hidden, continuous, in_chunk)  # (B, T, H)
         accuracy = None
         if gripper is not None:
@@ -383,7 +397,8 @@ class LfpPolicy(PreTrainedPolicy):
         rows = torch.arange(b, device=actions.device)[:, None, None]
         in_chunk = (ahead < k) & valid[rows, index] & (ahead < kappa[:, None, None])
         pose = None if ee_pose is None else gather_steps(ee_pose, steps)[:, :, None, :].expand(-1, -1, h, -1)
-        reach = torch.arange(1, h + 1, device=actions.device, dtype=actions.dtype)[:, None]
+        reach = 1.0 if self.standard_targets else torch.arange(1, h + 1, device=actions.device,
+                                                                 dtype=actions.dtype)[:, None]
         continuous, gripper = self.net.codec.encode(actions[rows, index], pose, reach)
         return continuous, gripper, in_chunk
 
@@ -518,6 +533,12 @@ class LfpPolicy(PreTrainedPolicy):
         if len(change):
             self.velocity_scale.copy_(change.pow(2).mean(0).sqrt().clamp(min=1e-3))
 
+    def _target_scale(self) -> Tensor:
+        if not bool(self.target_scale.any()):
+            raise ValueError("this policy's target_scale was never fitted (relative_targets='standard'): "
+                             "train it first")
+        return self.target_scale
+
     def _velocity(self, change: Tensor) -> Tensor:
         if not bool(self.velocity_scale.any()):
             raise ValueError("this policy's velocity_scale was never fitted (velocity_frames > 0): train it first")
@@ -593,5 +614,7 @@ class LfpPolicy(PreTrainedPolicy):
                           if self.config.action_sampling == "sample" else mode(params))
         continuous = continuous.reshape(b, h, -1)
         logit = self.net.gripper_head(hidden).reshape(b, h, 1) if self.net.gripper_head is not None else None
+        if self.standard_targets:
+            return self.net.codec.decode(continuous * self._target_scale(), logit, ee_pose)
         reach = torch.arange(1, h + 1, device=hidden.device, dtype=hidden.dtype)[:, None]
         return self.net.codec.decode(continuous, logit, ee_pose, reach)
