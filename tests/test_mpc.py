@@ -325,7 +325,7 @@ def test_plan_prior_candidates_replay_the_lmp_chunks(fitted, play_root, tmp_path
 
     from lerobot_lfp.envs.controller import ACTION_HIGH, ACTION_LOW
     from lerobot_lfp.policies.mpc.modeling_mpc import MPCPolicy
-    from lerobot_lfp.policies.mpc.plan_prior import attach, check_prior_config, prior_chunks
+    from lerobot_lfp.policies.mpc.plan_prior import attach, check_prior_config
 
     policy, pre, batch, meta = fitted
     mpc_dir = tmp_path / "mpc"
@@ -347,7 +347,7 @@ def test_plan_prior_candidates_replay_the_lmp_chunks(fitted, play_root, tmp_path
     goal = batch["observation.state"][:3, -1]
     loaded.generator = torch.Generator().manual_seed(3)
     planned = loaded._prior_candidates(state, goal, raw)  # (3, 8, horizon, 5)
-    chunks = prior_chunks(loaded.prior, state, goal, raw, 8, torch.Generator().manual_seed(3))
+    chunks = loaded.prior.sample_chunks(state, goal, raw, 8, torch.Generator().manual_seed(3))
     h = loaded.config.horizon
     assert planned.shape == (3, 8, h, 5)
     pose = raw[:, None].expand(-1, 8, -1).reshape(24, 7)

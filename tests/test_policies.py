@@ -472,8 +472,14 @@ def test_standard_relative_targets_are_offsets_over_a_fitted_scale(play_root, tm
     pose = batch[EE_POSE][:, 5]
     want = batch["action"][:, 5 + 7, :3] - pose[:, :3]  # entry 7 of step 5: the raw offset, no (j + 1)
     torch.testing.assert_close(continuous[:, 5, 7, :3] * STANDARD_CODEC_SCALE, want, atol=1e-6, rtol=0)
-    back = policy.net.codec.decode((continuous[:, 5] / scale) * scale, None, pose[:, None])
+    back = policy.net.codec.decode(continuous[:, 5], None, pose[:, None])  # the raw targets decode to the actions
     torch.testing.assert_close(back[..., :3], batch["action"][:, 5:5 + 16, :3], atol=1e-5, rtol=0)
+    hidden = torch.randn(3, 1, policy.config.policy_mlp_dims[-1])  # the decoder multiplies the head's output by it
+    policy.eval()
+    offsets = policy._decode(hidden, pose[:, None])[..., :3] - pose[:, None, :3]
+    policy.target_scale.mul_(2.0)
+    torch.testing.assert_close(policy._decode(hidden, pose[:, None])[..., :3] - pose[:, None, :3], 2 * offsets)
+    policy.target_scale.copy_(scale)
     pre, post = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
     for thing in (policy, pre, post):
         thing.save_pretrained(tmp_path)

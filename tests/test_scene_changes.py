@@ -93,7 +93,8 @@ def test_sampler_bounds_every_window(play_root):
 
 
 def test_short_windows_mixed_into_scene_change_ones(play_root):
-    """short_window_share: that share of start frames is capped at short_kappa_high, the rest keep their scene change."""
+    """short_window_share: that share of start frames is capped at short_kappa_high; the rest keep their scene
+    change."""
     from lerobot.configs.policies import PreTrainedConfig
 
     import lerobot_lfp

@@ -92,10 +92,10 @@ def stream_horizons(state: np.ndarray, episode_from: Sequence[int], episode_to: 
     return scene_change_horizons(state, episode_from, episode_to, *object_thresholds(state_names), low, cap)
 
 
-def mix_short_windows(horizons: np.ndarray, share: float, short_cap: int, seed: int = 0) -> np.ndarray:
+def mix_short_windows(horizons: np.ndarray, share: float, short_cap: int, seed: int | None = 0) -> np.ndarray:
     """Horizons with a random `share` of frames capped at `short_cap`: windows starting there are short uniform ones
     (kappa ~ U{low..short_cap}), the rest reach to their scene change. The reference MLP's 50/50 goal mix
-    (`benchmarks/gc_mlp_reference.py --event-mix`); the frames are chosen once, by `seed`."""
+    (`benchmarks/gc_mlp_reference.py --event-mix`); the frames are chosen by `seed` (None: fresh each call)."""
     if not 0.0 <= share <= 1.0:
         raise ValueError(f"short_window_share must be in [0, 1], got {share}")
     if share == 0.0:

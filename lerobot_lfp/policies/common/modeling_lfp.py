@@ -22,7 +22,7 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 from torch import Tensor, nn
 
-from lerobot_lfp.data.scene_changes import object_thresholds, scene_change_horizons
+from lerobot_lfp.data.scene_changes import mix_short_windows, object_thresholds, scene_change_horizons
 from lerobot_lfp.policies.common.action_codec import ActionCodec
 from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
 from lerobot_lfp.policies.common.encoders import MLP, PerceptionEncoder
@@ -132,6 +132,22 @@ class GaussianFromFeatures(nn.Module):
 
 
 STANDARD_CODEC_SCALE = 4.0  # relative_targets="standard": raw offsets, clamped only past 4 m / 4 rad
+
+
+@torch.no_grad()
+def fit_rms_once(scale: Tensor, values: Tensor, floor: float) -> None:
+    """Set a zero `scale` buffer (D,) once, from the first training batch: the RMS of `values` (N, D) per
+    dimension, floored. Later calls (and a loaded, fitted scale) leave it alone."""
+    if bool(scale.any()) or not len(values):
+        return
+    scale.copy_(values.pow(2).mean(0).sqrt().clamp(min=floor))
+
+
+def fitted(scale: Tensor, name: str, option: str) -> Tensor:
+    """A scale set by `fit_rms_once`; a clear error for a policy used before any training step."""
+    if not bool(scale.any()):
+        raise ValueError(f"this policy's {name} was never fitted ({option}): train it first")
+    return scale
 
 
 def make_codec(config: LfpConfig) -> ActionCodec:
@@ -313,7 +329,9 @@ class LfpPolicy(PreTrainedPolicy):
         if cfg.velocity_frames:  # a trained step's motion needs the frame velocity_frames before it in the window
             mask = mask & (torch.arange(k, device=mask.device) >= cfg.velocity_frames)
             if self.training:
-                self._fit_velocity_scale(state, valid)
+                f = cfg.velocity_frames  # the RMS f-frame change over the batch's unpadded frames
+                change = (state[:, f:] - state[:, :-f])[valid[:, f:] & valid[:, :-f]]
+                fit_rms_once(self.velocity_scale, change[:, : self.net.velocity_width], floor=1e-3)
         drawn = cfg.loss_steps and cfg.policy_network == "mlp"
         steps = loss_steps(mask, cfg.loss_steps) if drawn else None  # (B, n), or every step
         images = self._images(batch)
@@ -352,9 +370,8 @@ class LfpPolicy(PreTrainedPolicy):
         hidden, _ = self.net.rnn(self.net.policy_step_inputs(features, goal, z, task, difference, velocity))
         continuous, gripper, in_chunk = self._chunk_targets(actions, batch.get(EE_POSE), valid, kappa, steps)
         if self.standard_targets:
-            if self.training and not bool(self.target_scale.any()):
-                first = continuous[..., 0, :][in_chunk[..., 0]]  # every trained step's next action
-                self.target_scale.copy_(first.pow(2).mean(0).sqrt().clamp(min=1e-6).detach())
+            if self.training:  # every trained step's next action
+                fit_rms_once(self.target_scale, continuous[..., 0, :][in_chunk[..., 0]], floor=1e-6)
             continuous = continuous / self._target_scale()
         nll = self.config.continuous_loss_weight * self._action_nll(hidden, continuous, in_chunk)  # (B, T, H)
         accuracy = None
@@ -379,10 +396,9 @@ class LfpPolicy(PreTrainedPolicy):
         starts = np.arange(b) * k
         caps = scene_change_horizons(state.reshape(b * k, -1), starts, starts + k, self._scene_columns,
                                      self._scene_thresholds, self.config.kappa_low, self.config.kappa_high)[starts]
-        share = self.config.short_window_share  # short uniform windows mixed in, drawn per window here
-        short = torch.rand(b) < share if share > 0 else torch.zeros(b, dtype=torch.bool)
-        return torch.where(short, torch.from_numpy(caps).clamp(max=self.config.short_kappa_high),
-                           torch.from_numpy(caps))
+        # short uniform windows mixed in, drawn afresh per batch here
+        return torch.from_numpy(mix_short_windows(caps, self.config.short_window_share, self.config.short_kappa_high,
+                                                  seed=None))
 
     def _chunk_targets(self, actions: Tensor, ee_pose: Tensor | None, valid: Tensor, kappa: Tensor,
                        steps: Tensor | None = None) -> tuple[Tensor, Tensor | None, Tensor]:
@@ -521,28 +537,12 @@ class LfpPolicy(PreTrainedPolicy):
         return metrics
 
     # ----- helpers ---------------------------------------------------------------------------------
-    @torch.no_grad()
-    def _fit_velocity_scale(self, state: Tensor, valid: Tensor) -> None:
-        """Set `velocity_scale` once, from the first training batch: the RMS k-frame change of each part of the
-        normalised state over the batch's unpadded frames, floored at 1e-3."""
-        if bool(self.velocity_scale.any()):
-            return
-        k = self.config.velocity_frames
-        both = valid[:, k:] & valid[:, :-k]
-        change = (state[:, k:] - state[:, :-k])[both][:, : self.net.velocity_width]
-        if len(change):
-            self.velocity_scale.copy_(change.pow(2).mean(0).sqrt().clamp(min=1e-3))
+    def _velocity(self, change: Tensor) -> Tensor:
+        scale = fitted(self.velocity_scale, "velocity_scale", "velocity_frames > 0")
+        return change[..., : self.net.velocity_width] / scale
 
     def _target_scale(self) -> Tensor:
-        if not bool(self.target_scale.any()):
-            raise ValueError("this policy's target_scale was never fitted (relative_targets='standard'): "
-                             "train it first")
-        return self.target_scale
-
-    def _velocity(self, change: Tensor) -> Tensor:
-        if not bool(self.velocity_scale.any()):
-            raise ValueError("this policy's velocity_scale was never fitted (velocity_frames > 0): train it first")
-        return change[..., : self.net.velocity_width] / self.velocity_scale
+        return fitted(self.target_scale, "target_scale", "relative_targets='standard'")
 
     def _run_time_plan(self, current: Tensor, goal: Tensor) -> Tensor:
         """The latent plan for this step (the types with a plan override this)."""

@@ -43,6 +43,28 @@ class LMPPolicy(LfpPolicy):
             self.last_plan = {"step": self._steps, "z": self._plan, "mean": mu, "std": log_std.exp()}
         return self._plan
 
+    @torch.no_grad()
+    def sample_chunks(self, current: torch.Tensor, goal: torch.Tensor, ee_pose: torch.Tensor, samples: int,
+                      generator: torch.Generator | None = None) -> torch.Tensor:
+        """(B, D) normalised state and goal, (B, 7) raw pose -> (B, samples, chunk_size, A) absolute commands: one
+        chunk per plan z ~ p(z | s, g), for a planner choosing among them (`lerobot-lfp mpc-prior`). Needs the
+        memoryless network (`policy_network=mlp`) and no motion input: a chunk comes from this state alone."""
+        if self.config.policy_network != "mlp" or self.net.use_velocity or self.config.camera_keys:
+            raise ValueError("sample_chunks decodes chunks from one state: it needs policy_network='mlp', no "
+                             f"velocity_frames and no cameras; this lmp has policy_network="
+                             f"{self.config.policy_network!r}, velocity_frames={self.config.velocity_frames}, "
+                             f"cameras {self.config.camera_keys}")
+        b = current.shape[0]
+        s, g = current.repeat_interleave(samples, 0), goal.repeat_interleave(samples, 0)
+        features = self.net.encode(s[:, None], {})
+        goal_features = self.net.encode(g[:, None], {})[:, 0]
+        mu, log_std = self.net.propose(features[:, 0], goal_features)
+        z = mu + log_std.exp() * torch.randn(mu.shape, generator=generator, dtype=mu.dtype, device=mu.device)
+        difference = (g - s)[:, None] if self.net.use_difference else None
+        hidden, _ = self.net.rnn(self.net.policy_step_inputs(features, goal_features, z, None, difference))
+        chunk = self._decode(hidden, ee_pose.repeat_interleave(samples, 0)[:, None])
+        return chunk.view(b, samples, *chunk.shape[1:])
+
     def update(self) -> None:
         """Called by lerobot-train after every optimizer step: the KL warm-up counts steps, not forward passes."""
         self.optimizer_steps += 1

@@ -22,7 +22,7 @@ from lerobot_lfp.policies.mpc.configuration_mpc import MPCConfig
 from lerobot_lfp.policies.mpc.cost import goal_cost, state_weights
 from lerobot_lfp.policies.mpc.dynamics import EnsembleDynamics
 from lerobot_lfp.policies.mpc.goal_classifier import GoalClassifiers, classifier_cost
-from lerobot_lfp.policies.mpc.plan_prior import chunks_to_planned, load_prior, prior_chunks
+from lerobot_lfp.policies.mpc.plan_prior import load_prior
 from lerobot_lfp.policies.mpc.planner import cem_plan, shift
 
 MODEL_ACTION_DIM = 7  # the codec's relative action: position offset, rotation vector, gripper in [-1, 1]
@@ -35,6 +35,12 @@ def planned_to_model(planned: Tensor) -> Tensor:
     zeros = planned.new_zeros(*planned.shape[:-1], 2)
     grip = torch.where(planned[..., 4:5] > 0, 1.0, -1.0).to(planned.dtype)
     return torch.cat([planned[..., :3], zeros, planned[..., 3:4], grip], dim=-1)
+
+
+def model_to_planned(model: Tensor) -> Tensor:
+    """(..., 7) the model's actions -> (..., 5) planned ones (tilt dropped): the inverse of `planned_to_model` on
+    what the planner can express."""
+    return torch.cat([model[..., :3], model[..., YAW:YAW + 1], model[..., 6:7]], dim=-1)
 
 
 class MPCPolicy(PreTrainedPolicy):
@@ -222,9 +228,9 @@ class MPCPolicy(PreTrainedPolicy):
         prior = self.prior.to(current.device)
         scale = torch.as_tensor(cfg.prior_state_scale, dtype=current.dtype, device=current.device)
         offset = torch.as_tensor(cfg.prior_state_shift, dtype=current.dtype, device=current.device)
-        chunks = prior_chunks(prior, current * scale + offset, goal * scale + offset, ee_pose, cfg.prior_samples,
-                              self.generator)
-        return chunks_to_planned(chunks, ee_pose, self.codec, cfg.horizon)
+        chunks = prior.sample_chunks(current * scale + offset, goal * scale + offset, ee_pose, cfg.prior_samples,
+                                     self.generator)
+        return self._planned_from_commands(chunks, ee_pose)
 
     def generate_model_card(self, dataset_repo_id: str, model_type: str, license: str | None,
                             tags: list[str] | None):
@@ -269,6 +275,18 @@ class MPCPolicy(PreTrainedPolicy):
             out.append(action)
             ee_pose = action[:, :7]
         return torch.stack(out, dim=1)
+
+    def _planned_from_commands(self, commands: Tensor, ee_pose: Tensor) -> Tensor:
+        """(B, N, C, 8) absolute command sequences from the pose (B, 7) -> (B, N, horizon, 5) planned actions, each
+        command as an offset from the one before (the inverse of `_compose`). A sequence shorter than the horizon
+        holds its last command."""
+        n, c, h = commands.shape[1], commands.shape[2], self.config.horizon
+        if c < h:
+            commands = torch.cat([commands, commands[:, :, -1:].expand(-1, -1, h - c, -1)], dim=2)
+        commands = commands[:, :, :h]
+        previous = torch.cat([ee_pose[:, None, None, :7].expand(-1, n, 1, -1), commands[:, :, :-1, :7]], dim=2)
+        encoded, _ = self.codec.encode(commands, previous)  # clamped to one step's reach
+        return model_to_planned(encoded)
 
     def _command(self, planned: Tensor, ee_pose: Tensor) -> Tensor:
         """(B, 5) planned action -> (B, 8) the env's absolute command, inside the playground's action box."""

@@ -17,18 +17,8 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
-
-if TYPE_CHECKING:  # torch stays out of `lerobot-lfp`'s start-up
-    import torch
-    from torch import Tensor
-
-    from lerobot_lfp.policies.common.action_codec import ActionCodec
-
-PLANNED_YAW = 5  # the rotation vector's z in the codec's relative action
-PLANNED_GRIP = 6  # the codec's gripper, in [-1, 1]
 
 
 def check_prior_config(prior_cfg, state_dim: int, path: str) -> None:
@@ -41,7 +31,8 @@ def check_prior_config(prior_cfg, state_dim: int, path: str) -> None:
                          "decodes its chunks in one pass, which needs the memoryless 'mlp' network")
     if prior_cfg.velocity_frames:
         raise ValueError(f"the prior lmp at {path} has velocity_frames={prior_cfg.velocity_frames}; the planner "
-                         "decodes its chunks from one state, without the motion that led there")
+                         "decodes its chunks from one state, without the motion that led there "
+                         "(LMPPolicy.sample_chunks)")
     if prior_cfg.camera_keys:
         raise ValueError(f"the prior lmp at {path} uses cameras {prior_cfg.camera_keys}; mpc plans on state only")
     if prior_cfg.state_dim != state_dim:
@@ -72,43 +63,6 @@ def state_map(mpc_stats: tuple[np.ndarray, np.ndarray], prior_stats: tuple[np.nd
         raise ValueError(f"the mpc's state has {m_mpc.shape[0]} dims and the prior's {m_prior.shape[0]}")
     s_prior = np.maximum(s_prior, 1e-8)
     return (np.maximum(s_mpc, 1e-8) / s_prior).tolist(), ((m_mpc - m_prior) / s_prior).tolist()
-
-
-def prior_chunks(prior, current: Tensor, goal: Tensor, ee_pose: Tensor, samples: int,
-                 generator: torch.Generator | None = None) -> Tensor:
-    """(B, D) prior-normalised state and goal, (B, 7) raw pose -> (B, samples, chunk_size, 8) absolute commands,
-    one chunk per plan drawn from the proposal (called under the planner's no_grad)."""
-    import torch
-
-    b = current.shape[0]
-    s, g = current.repeat_interleave(samples, 0), goal.repeat_interleave(samples, 0)
-    net = prior.net
-    features = net.encode(s[:, None], {})
-    goal_features = net.encode(g[:, None], {})[:, 0]
-    mu, log_std = net.propose(features[:, 0], goal_features)
-    noise = torch.randn(mu.shape, generator=generator, dtype=mu.dtype, device=mu.device)
-    z = mu + log_std.exp() * noise
-    difference = (g - s)[:, None] if net.use_difference else None
-    hidden, _ = net.rnn(net.policy_step_inputs(features, goal_features, z, None, difference))
-    chunk = prior._decode(hidden, ee_pose.repeat_interleave(samples, 0)[:, None])
-    return chunk.view(b, samples, *chunk.shape[1:])
-
-
-def chunks_to_planned(chunks: Tensor, ee_pose: Tensor, codec: ActionCodec, horizon: int) -> Tensor:
-    """(B, N, C, 8) absolute commands from the pose (B, 7) -> (B, N, horizon, 5) the planner's actions: each command
-    as an offset from the one before (the first from the pose), as `MPCPolicy.predict_action_chunk` composes them back.
-    A chunk shorter than the horizon holds its last command."""
-    import torch
-
-    b, n, c, _ = chunks.shape
-    if c < horizon:
-        chunks = torch.cat([chunks, chunks[:, :, -1:].expand(-1, -1, horizon - c, -1)], dim=2)
-    commands = chunks[:, :, :horizon]
-    start = ee_pose[:, None, None, :7].expand(-1, n, 1, -1)
-    previous = torch.cat([start, commands[:, :, :-1, :7]], dim=2)
-    encoded, _ = codec.encode(commands, previous)  # (B, N, H, 7), clamped to [-1, 1]
-    return torch.cat([encoded[..., :3], encoded[..., PLANNED_YAW:PLANNED_YAW + 1],
-                      encoded[..., PLANNED_GRIP:PLANNED_GRIP + 1]], dim=-1)
 
 
 def attach(policy_path: str, prior_path: str, output_dir: str, samples: int | None = None) -> Path:
