@@ -66,6 +66,13 @@ def main() -> None:
     p.add_argument("--event-mix", type=float, default=1.0, help="share of samples drawn --until-event's way")
     p.add_argument("--velocity", type=int, default=0, help="also feed s(t) - s(t - K), K frames back inside the "
                    "session (0: none): the hand's motion tells the phase of a behaviour a single state does not")
+    p.add_argument("--state-norm", action="store_true", help="inputs as the policies get them: state and goal over "
+                   "the state's mean and std (no floor), goal - state over the state's std, not each over its own")
+    p.add_argument("--std-floor", type=float, default=1e-3, help="added to each input's std before dividing by it")
+    p.add_argument("--probe-mix", action="store_true", help="fit the input standardisation on goals drawn as the "
+                   "training samples are (--until-event's mix), not on goals --goal-low..--goal-high ahead")
+    p.add_argument("--fixed-mix", action="store_true", help="choose once per frame whether its goals are short or "
+                   "reach to the scene change (as the policies' mix_short_windows does), not per sample")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--name", default="")
     p.add_argument("--log", default="outputs/recipe/gc_mlp.jsonl")
@@ -122,11 +129,19 @@ def main() -> None:
 
         horizon = stream_horizons(s_all, starts, starts + lengths, STATE_NAMES, a.goal_low, a.until_event)
     probe_t = rng.choice(usable, 20000)
-    probe_g = np.minimum(probe_t + rng.integers(a.goal_low, a.goal_high + 1, len(probe_t)), end_of[probe_t] - 1)
+    probe_high = np.full(len(probe_t), a.goal_high)
+    if a.probe_mix and a.until_event:
+        probe_high = np.where(rng.random(len(probe_t)) < a.event_mix, horizon[probe_t], a.goal_high)
+    probe_g = np.minimum(probe_t + rng.integers(a.goal_low, probe_high + 1), end_of[probe_t] - 1)
     start_of = starts[episode_of]
     back = np.maximum(np.arange(len(s_all)) - a.velocity, start_of)  # frame t - K, clamped to the session's start
     x_probe = features(s_all[probe_t], s_all[probe_g], s_all[back[probe_t]])
-    xm, xs = x_probe.mean(0), x_probe.std(0) + 1e-3
+    xm, xs = x_probe.mean(0), x_probe.std(0) + a.std_floor
+    if a.state_norm:
+        if a.no_diff or a.velocity:
+            raise SystemExit("--state-norm is for the inputs [state, goal, goal - state]")
+        sm, ss = s_all[:, keep].mean(0), s_all[:, keep].std(0) + a.std_floor
+        xm, xs = np.concatenate([sm, sm, 0 * sm]), np.concatenate([ss, ss, ss])
     ym, ys = y_all.mean(0), y_all.std(0) + 1e-3
     if a.fixed_scale or a.reach_scale:
         ym, ys = np.zeros(6, np.float32), np.array([0.05] * 3 + [0.35] * 3, np.float32)
@@ -216,11 +231,13 @@ def main() -> None:
 
     curve, t0 = {}, time.time()
     gen = np.random.default_rng(a.seed + 1)
+    frame_draw = np.random.default_rng(0).random(len(s_all))  # --fixed-mix: each frame's one draw
     for step in range(1, a.steps + 1):
         t = torch.as_tensor(gen.choice(usable, a.batch))
         end = torch.as_tensor(end_of[t.numpy()])
         if a.until_event:
-            high = np.where(gen.random(a.batch) < a.event_mix, horizon[t.numpy()], a.goal_high)
+            draw = frame_draw[t.numpy()] if a.fixed_mix else gen.random(a.batch)
+            high = np.where(draw < a.event_mix, horizon[t.numpy()], a.goal_high)
             d = gen.integers(a.goal_low, high + 1)
         else:
             d = gen.integers(a.goal_low, a.goal_high + 1, a.batch)

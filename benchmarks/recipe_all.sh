@@ -118,6 +118,36 @@ GCMLP=(
 if [[ -z "${1:-}" || "${1:-}" == gcmlp* ]]; then
   for g in "${GCMLP[@]}"; do [[ -n "${1:-}" && "${g%%|*}" != "$1"* ]] && continue; $GC ${g#*|} --name "${g%%|*}" 2>/dev/null; done
 fi
+# Session 8 (results/recipe/README.md, "Eighth session"): `bash benchmarks/recipe_all.sh s8`, to trials_session8 rows.
+S8T="--steps 3000 --tasks all --cases 8 --data-seed 0 --eval-seed 0"
+C8="state_embedding_dim=0 optimizer_lr=1e-3 relative_targets=standard continuous_loss_weight=1 short_window_share=0.5"
+ST8="$C8 loss_steps=1 loss_step_position=start"
+S8=(
+  "combo-id-lr1e3-std-mix-s0|--policy gcbc $S8T --seed 0 --set $C8"
+  "combo-frames256-s0|--policy gcbc $S8T --seed 0 --batch-size 256 --set $C8 loss_steps=1"
+  "combo-start256-s0|--policy gcbc $S8T --seed 0 --batch-size 256 --set $ST8"
+  "combo-start256-s1|--policy gcbc $S8T --seed 1 --batch-size 256 --set $ST8"
+  "combo-start256-s2|--policy gcbc $S8T --seed 2 --batch-size 256 --set $ST8"
+  "combo-start-stddiffnear-s0|--policy gcbc $S8T --seed 0 --batch-size 256 --set $ST8 standardise_goal_difference=true"
+  "combo-start-stddiffnear-s1|--policy gcbc $S8T --seed 1 --batch-size 256 --set $ST8 standardise_goal_difference=true"
+  "lmp-combo-start-stddiffnear-s0|--policy lmp $S8T --seed 0 --batch-size 256 --set $ST8 standardise_goal_difference=true --variants {\"replan_every\":16} {\"replan_every\":16,\"plan_sampling\":\"mean\"}"
+  "lmp-combo-start-stddiffnear-s1|--policy lmp $S8T --seed 1 --batch-size 256 --set $ST8 standardise_goal_difference=true"
+  "lmp-start-beta0.05-s0|--policy lmp $S8T --seed 0 --batch-size 256 --set $ST8 standardise_goal_difference=true beta=0.05 --variants {\"replan_every\":16}"
+  "lmp-start-beta0.05-s1|--policy lmp $S8T --seed 1 --batch-size 256 --set $ST8 standardise_goal_difference=true beta=0.05 --variants {\"replan_every\":16}"
+  "lmp-start-beta0.05-s2|--policy lmp $S8T --seed 2 --batch-size 256 --set $ST8 standardise_goal_difference=true beta=0.05 --variants {\"replan_every\":16}"
+)
+R8="$PY benchmarks/gc_mlp_reference.py --steps 3000 --cases 8 --chunk 16 --exec 16 --until-event 200 --event-mix 0.5"
+S8REF=(
+  "ref-s2|--seed 2" "ref-s3|--seed 3" "ref-nofloor-s0|--std-floor 1e-8"
+  "ref-probemix-s0|--probe-mix" "ref-probemix-s1|--probe-mix --seed 1"
+  "ref-statenorm-s0|--state-norm --std-floor 1e-8" "ref-statenorm-s1|--state-norm --std-floor 1e-8 --seed 1"
+  "ref-statenorm-floor-s0|--state-norm --std-floor 1e-3"
+)
+if [[ "${1:-}" == s8* ]]; then
+  for g in "${S8REF[@]}"; do $R8 ${g#*|} --name "${g%%|*}" 2>/dev/null; done
+  for t in "${S8[@]}"; do echo "== ${t%%|*}"; $T ${t#*|} --name "${t%%|*}" 2>/dev/null; done
+  exit 0
+fi
 run() {
   local name=${1%%|*} args=${1#*|}
   if [[ ${2:-} != new ]]; then

@@ -228,6 +228,16 @@ def test_perception_encoder_shapes() -> None:
     assert state_only(torch.randn(4, 10)).shape == (4, 64)
     assert state_only(torch.randn(4, 5, 10), {}).shape == (4, 5, 64)
 
+    # state_out=0: the state itself (the reference MLP's inputs), cameras still encoded after it
+    raw = PerceptionEncoder(state_dim=10, image_keys=keys[:1], image_size=64, state_out=0, image_out=8)
+    assert raw.output_dim == 10 + 8
+    state = torch.randn(b, t, 10)
+    out = raw(state, {keys[0]: images[keys[0]]})
+    assert out.shape == (b, t, 18)
+    torch.testing.assert_close(out[..., :10], state)
+    with pytest.raises(ValueError, match="state_out must be >= 0"):
+        PerceptionEncoder(state_dim=10, image_keys=[], image_size=64, state_out=-1)
+
 
 # ----- the chunk-wide Gaussian mixture (action_head="gmm") -----------------------------------------------------
 def test_gaussian_mixture_log_prob_matches_torch_distributions_and_masks() -> None:

@@ -291,6 +291,30 @@ def test_loss_on_drawn_steps_estimates_the_loss_on_every_step(kind, play_root):
         PreTrainedConfig.get_choice_class(kind)(loss_steps=-1)
 
 
+@pytest.mark.parametrize("kind", ["gcbc", "lmp"])
+def test_loss_at_the_window_start_trains_its_first_step_only(kind, play_root):
+    """`loss_step_position="start"`: the loss is the first step's chunk against the window's goal, whatever the
+    window's later steps hold; a window with one eligible step has the every-step loss."""
+    policy, ds = _policy(kind, play_root, "t/play", policy_network="mlp", kappa_high=32, min_goal_offset=16,
+                         loss_steps=1, loss_step_position="start", chunk_size=4, n_action_steps=4)
+    batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
+    kappa = torch.tensor([17, 30, 32])
+    batch["action_is_pad"] = torch.arange(33)[None, :] >= kappa[:, None]
+    policy.eval()
+    start = policy.window_outputs(batch)["action_loss"]
+    changed = {**batch, "action": batch["action"].clone()}
+    changed["action"][:, 8:16] += 0.05  # past the first step's chunk of 4, before the goal
+    torch.testing.assert_close(policy.window_outputs(changed)["action_loss"], start)
+    policy.config.loss_steps, policy.config.loss_step_position = 0, "uniform"
+    every = policy.window_outputs(batch)["action_loss"]
+    torch.testing.assert_close(every[0], start[0])  # kappa 17: step 0 is the only step 16 before the goal
+    assert not torch.allclose(policy.window_outputs(changed)["action_loss"][1:], every[1:])
+    with pytest.raises(ValueError, match="loss_step_position='start' trains one step per window"):
+        PreTrainedConfig.get_choice_class(kind)(policy_network="mlp", loss_steps=16, loss_step_position="start")
+    with pytest.raises(ValueError, match="loss_step_position 'end' is not one of"):
+        PreTrainedConfig.get_choice_class(kind)(loss_step_position="end")
+
+
 def test_recognition_stride_reads_every_stride_th_frame(play_root):
     policy, ds = _policy("lmp", play_root, "t/play", policy_network="mlp", recognition_stride=4, loss_steps=8,
                          kappa_high=32)
@@ -486,3 +510,38 @@ def test_standard_relative_targets_are_offsets_over_a_fitted_scale(play_root, tm
     torch.testing.assert_close(type(policy).from_pretrained(tmp_path).target_scale, scale)
     with pytest.raises(ValueError, match="relative_targets='standard' scales relative MSE targets"):
         PreTrainedConfig.get_choice_class("gcbc")(relative_targets="standard", action_head="gmm")
+
+
+def test_standardised_goal_difference_is_divided_by_its_fitted_rms(play_root, tmp_path):
+    """standardise_goal_difference: the first training batch fits goal - state's RMS per dimension over the trained
+    steps whose goal is less than short_kappa_high steps ahead (floored); the network then sees the difference over
+    it, at training and at run time; it is saved."""
+    from lerobot_lfp.policies.common.modeling_lfp import DIFFERENCE_SCALE_FLOOR
+
+    policy, ds = _policy("gcbc", play_root, "t/play", policy_network="mlp", kappa_high=32, loss_steps=1,
+                         loss_step_position="start", standardise_goal_difference=True, short_kappa_high=25)
+    batch = _normalized(policy, ds, _windows(ds, policy.config, 4))
+    kappa = torch.tensor([17, 20, 26, 32])
+    batch["action_is_pad"] = torch.arange(33)[None, :] >= kappa[:, None]
+    with pytest.raises(ValueError, match="difference_scale was never fitted"):
+        policy.eval()
+        policy.window_outputs(batch)
+    policy.train()
+    policy.forward(batch)
+    state = batch["observation.state"]
+    difference = (state[torch.arange(4), kappa - 1] - state[:, 0])[:2]  # goal minus first step, 16 and 19 ahead
+    want = difference.pow(2).mean(0).sqrt().clamp(min=DIFFERENCE_SCALE_FLOOR)
+    torch.testing.assert_close(policy.difference_scale, want)
+    pre, post = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
+    obs = {"observation.state": ds[5]["observation.state"][None], "task": ["play"],
+           "observation.robot_state": {"goal_state": ds[40]["observation.state"][None]}}
+    policy.eval()
+    chunk = policy.predict_action_chunk(pre(obs))
+    policy.difference_scale.mul_(3.0)  # the run-time input goes through the same scale
+    assert not torch.allclose(policy.predict_action_chunk(pre(obs)), chunk)
+    policy.difference_scale.div_(3.0)
+    for thing in (policy, pre, post):
+        thing.save_pretrained(tmp_path)
+    loaded = type(policy).from_pretrained(tmp_path)
+    torch.testing.assert_close(loaded.difference_scale, policy.difference_scale)
+    torch.testing.assert_close(loaded.predict_action_chunk(pre(obs)), chunk)

@@ -22,6 +22,7 @@ ACTION_SAMPLING = ("sample", "mode")
 ACTION_SPACES = ("absolute", "relative")
 GRIPPER_HEADS = ("binary", "continuous")
 POLICY_NETWORKS = ("rnn", "mlp")
+LOSS_STEP_POSITIONS = ("uniform", "start")
 
 
 LR_SCHEDULES = ("constant", "cosine")
@@ -99,6 +100,7 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     min_goal_offset: int = 0
     # Perception: an MLP for observation.state, a CNN with spatial softmax per camera. `image_keys`: None uses
     # every camera of the dataset, [] none (state only), or the listed ones (each must exist).
+    # `state_embedding_dim=0`: no state MLP, the normalised state itself is the state's features.
     image_keys: list[str] | None = None
     state_hidden_dims: tuple[int, ...] = (256, 256)
     state_embedding_dim: int = 64
@@ -106,6 +108,11 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     # Goal-conditioned types: also give the policy network goal - state in normalised observation.state
     # coordinates at every step, what is left to change, which the encodings of the two only imply.
     goal_state_difference: bool = False
+    # ... divided by its own per-dimension RMS, fitted on the first training batch's steps whose goal is less than
+    # `short_kappa_high` steps ahead and saved (`difference_scale`), instead of left in the state's units: what a
+    # short stretch of play changes (a few centimetres of the block, a door's travel) is then an input of unit
+    # size (the plain reference MLP standardises its goal - state input over goals 16-32 steps ahead the same way).
+    standardise_goal_difference: bool = False
     # The policy network: "rnn" (the paper's GRU over the window) or "mlp" (each step from its own inputs:
     # observation features, goal, plan; no memory), whose hidden widths are `policy_mlp_dims`.
     policy_network: str = "rnn"
@@ -116,6 +123,11 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     # window's trained steps, instead of on every step; what keeps long windows cheap. 0: every step. The RNN
     # always runs, and is trained, on every step of its window.
     loss_steps: int = 0
+    # Where in its window the MLP network is trained: "uniform" (any step at least min_goal_offset before the
+    # goal, `loss_steps` of them) or "start" (the window's first step only, with loss_steps=1). With kappa drawn
+    # uniformly up to each window's horizon, "start" makes the goal's offset from the trained step uniform over
+    # kappa_low - 1..horizon - 1, the plain reference MLP's goals; "uniform" favours close goals.
+    loss_step_position: str = "uniform"
     # What the network predicts (`action_codec`): "absolute" poses as the env takes them (the paper), or
     # "relative" offsets from the current end-effector pose, scaled by these metres / radians to [-1, 1].
     action_space: str = "relative"
@@ -211,6 +223,13 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
             raise ValueError(f"policy_network {self.policy_network!r} is not one of {POLICY_NETWORKS}")
         if self.loss_steps < 0:
             raise ValueError(f"loss_steps must be >= 0, got {self.loss_steps}")
+        if self.loss_step_position not in LOSS_STEP_POSITIONS:
+            raise ValueError(f"loss_step_position {self.loss_step_position!r} is not one of {LOSS_STEP_POSITIONS}")
+        if self.loss_step_position == "start" and (self.policy_network != "mlp" or self.loss_steps != 1
+                                                   or self.velocity_frames):
+            raise ValueError(f"loss_step_position='start' trains one step per window: it needs policy_network='mlp' "
+                             f"and loss_steps=1 without velocity_frames, got {self.policy_network!r}, "
+                             f"loss_steps={self.loss_steps}, velocity_frames={self.velocity_frames}")
         if self.action_space not in ACTION_SPACES:
             raise ValueError(f"action_space {self.action_space!r} is not one of {ACTION_SPACES}")
         if self.relative_targets not in ("reach", "standard"):

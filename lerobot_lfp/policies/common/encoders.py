@@ -152,7 +152,8 @@ class PerceptionEncoder(nn.Module):
     """Embed a state vector and each camera with its own encoder, concatenated as [state, *image_keys].
 
     Inputs may carry any leading dims, e.g. (B, T): state (..., state_dim) and images[key] (..., C, H, W);
-    they are flattened for the encoders and the output (..., output_dim) gets them back.
+    they are flattened for the encoders and the output (..., output_dim) gets them back. `state_out=0` passes
+    the state through as it comes (already normalised by the preprocessor): the plain reference MLP's inputs.
     """
 
     def __init__(
@@ -175,7 +176,10 @@ class PerceptionEncoder(nn.Module):
         if len(set(module_keys)) != len(module_keys):
             raise ValueError(f"image_keys collide once '.' is replaced by '__': {self.image_keys}")
         self.state_dim = state_dim
-        self.state_encoder = MLP(state_dim, state_hidden, state_out)
+        if state_out < 0:
+            raise ValueError(f"state_out must be >= 0 (0: the state itself), got {state_out}")
+        self.state_encoder = MLP(state_dim, state_hidden, state_out) if state_out else nn.Identity()
+        state_out = state_out or state_dim
         self.image_encoders = nn.ModuleDict(
             {
                 mk: ImageEncoder(in_channels=image_channels, image_size=image_size, out_dim=image_out)

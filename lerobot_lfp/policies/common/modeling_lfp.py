@@ -131,6 +131,7 @@ class GaussianFromFeatures(nn.Module):
         return mu, log_std.clamp(self.min_log_std, self.max_log_std)
 
 
+DIFFERENCE_SCALE_FLOOR = 0.05  # normalised units: no goal - state dimension is magnified more than 20x
 STANDARD_CODEC_SCALE = 4.0  # relative_targets="standard": raw offsets, clamped only past 4 m / 4 rad
 
 
@@ -270,6 +271,8 @@ class LfpPolicy(PreTrainedPolicy):
             self._scene_columns, self._scene_thresholds = normalised_move_thresholds(dataset_meta)
         if config.velocity_frames > 0:  # the typical k-frame change of each part, set by the first training batch
             self.register_buffer("velocity_scale", torch.zeros(self.net.velocity_width))
+        if self.net.use_difference and config.standardise_goal_difference:  # set by the first training batch
+            self.register_buffer("difference_scale", torch.zeros(config.state_dim))
         self.standard_targets = config.relative_targets == "standard"
         if self.standard_targets:  # each dimension's RMS next-action offset, set by the first training batch
             self.register_buffer("target_scale", torch.zeros(self.net.codec.continuous_dim))
@@ -333,7 +336,10 @@ class LfpPolicy(PreTrainedPolicy):
                 change = (state[:, f:] - state[:, :-f])[valid[:, f:] & valid[:, :-f]]
                 fit_rms_once(self.velocity_scale, change[:, : self.net.velocity_width], floor=1e-3)
         drawn = cfg.loss_steps and cfg.policy_network == "mlp"
-        steps = loss_steps(mask, cfg.loss_steps) if drawn else None  # (B, n), or every step
+        if drawn and cfg.loss_step_position == "start":  # the first step: goal offsets uniform up to the horizon
+            steps = torch.zeros(b, 1, dtype=torch.long, device=mask.device)
+        else:
+            steps = loss_steps(mask, cfg.loss_steps) if drawn else None  # (B, n), or every step
         images = self._images(batch)
         stride = getattr(cfg, "recognition_stride", 1)
         if steps is None:
@@ -361,7 +367,16 @@ class LfpPolicy(PreTrainedPolicy):
         task = self._task_ids(batch, b, actions.device) if self.use_task else None
         if steps is not None:  # the policy network ran only at the drawn steps (memoryless, so exact)
             mask = torch.ones_like(steps, dtype=torch.bool)
-        difference = gather_frame(state, kappa - 1)[:, None] - step_state if self.net.use_difference else None
+        difference = None
+        if self.net.use_difference:
+            difference = gather_frame(state, kappa - 1)[:, None] - step_state
+            if cfg.standardise_goal_difference:
+                if self.training:  # over the trained steps with goals a short stretch of play ahead
+                    at = torch.arange(k, device=state.device).expand(b, -1) if steps is None else steps
+                    near = mask & ((kappa[:, None] - 1 - at) < cfg.short_kappa_high)
+                    fit_rms_once(self.difference_scale, difference[near if near.any() else mask],
+                                 floor=DIFFERENCE_SCALE_FLOOR)
+                difference = self._difference(difference)
         velocity = None
         if self.net.use_velocity:
             at = torch.arange(k, device=state.device).expand(b, -1) if steps is None else steps
@@ -472,7 +487,7 @@ class LfpPolicy(PreTrainedPolicy):
         self._goal_changed = self._note_goal(goal_state if self.use_goal or self.use_plan else None, task)
         if self.use_plan:
             z = self._run_time_plan(features[:, 0], goal)
-        difference = (goal_state - current)[:, None] if self.net.use_difference else None
+        difference = self._difference(goal_state - current)[:, None] if self.net.use_difference else None
         velocity = None
         if self.net.use_velocity:  # the motion over the last velocity_frames steps (since the episode's start at first)
             k = self.config.velocity_frames
@@ -540,6 +555,11 @@ class LfpPolicy(PreTrainedPolicy):
     def _velocity(self, change: Tensor) -> Tensor:
         scale = fitted(self.velocity_scale, "velocity_scale", "velocity_frames > 0")
         return change[..., : self.net.velocity_width] / scale
+
+    def _difference(self, difference: Tensor) -> Tensor:
+        if not self.config.standardise_goal_difference:
+            return difference
+        return difference / fitted(self.difference_scale, "difference_scale", "standardise_goal_difference")
 
     def _target_scale(self) -> Tensor:
         return fitted(self.target_scale, "target_scale", "relative_targets='standard'")
