@@ -72,7 +72,8 @@ def test_kl_matches_torch_distributions():
 @pytest.mark.parametrize("kind", ["lmp", "gcbc"])
 def test_masked_loss_ignores_padding_and_steps_past_kappa(kind, play_root):
     # every step up to the goal is trained, on windows of up to 32 frames
-    policy, ds = _policy(kind, play_root, "t/play", min_goal_offset=0, kappa_high=32, loss_steps=0)
+    policy, ds = _policy(kind, play_root, "t/play", min_goal_offset=0, kappa_high=32, loss_steps=0,
+                         loss_step_position="uniform")
     batch = _normalized(policy, ds, _windows(ds, policy.config, 4))
     kappa = torch.tensor([16, 20, 25, 32])
     batch["action_is_pad"] = torch.arange(33)[None, :] >= kappa[:, None]  # a sampler's cut windows
@@ -92,7 +93,8 @@ def test_masked_loss_ignores_padding_and_steps_past_kappa(kind, play_root):
 
 
 def test_min_goal_offset_leaves_the_steps_next_to_the_goal_out_of_the_loss(play_root):
-    policy, ds = _policy("gcbc", play_root, "t/play", policy_network="mlp", min_goal_offset=10, chunk_size=1,
+    policy, ds = _policy("gcbc", play_root, "t/play", policy_network="mlp",
+                         loss_step_position="uniform", min_goal_offset=10, chunk_size=1,
                          n_action_steps=1, kappa_high=32, loss_steps=0)
     batch = _normalized(policy, ds, _windows(ds, policy.config, 2))
     kappa = torch.tensor([16, 30])
@@ -166,7 +168,8 @@ def _fit(policy, batch, steps: int, lr: float = 1e-3) -> None:
 def test_tiny_policy_overfits_a_few_windows(kind, network, play_root):
     torch.manual_seed(0)
     policy, ds = _policy(kind, play_root, "t/play", kappa_low=32, rnn_hidden_dim=64, num_bins=64,
-                         policy_network=network, policy_mlp_dims=[64, 64], goal_state_difference=network == "mlp")
+                         policy_network=network,
+                         loss_step_position="uniform", policy_mlp_dims=[64, 64], goal_state_difference=network == "mlp")
     batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
     first = _eval_nll(policy, batch)
     _fit(policy, batch, 1000)
@@ -224,6 +227,7 @@ def test_action_chunk_targets_are_the_next_actions_from_the_current_pose(kind, p
 @pytest.mark.parametrize("network", ["rnn", "mlp"])
 def test_select_action_executes_n_action_steps_of_each_chunk(network, play_root):
     policy, ds = _policy("gcbc", play_root, "t/play", chunk_size=4, n_action_steps=3, policy_network=network,
+                         loss_step_position="uniform",
                          goal_state_difference=network == "mlp")
     pre, _ = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
     obs = {"observation.state": ds[5]["observation.state"][None],
@@ -275,7 +279,8 @@ def test_model_card_names_the_policy_type(play_root):
 @pytest.mark.parametrize("kind", ["gcbc", "lmp"])
 def test_loss_on_drawn_steps_estimates_the_loss_on_every_step(kind, play_root):
     """`loss_steps`: the MLP network on n drawn steps per window; with many draws it is the every-step loss."""
-    policy, ds = _policy(kind, play_root, "t/play", policy_network="mlp", kappa_high=32, loss_steps=0)
+    policy, ds = _policy(kind, play_root, "t/play", policy_network="mlp", kappa_high=32, loss_steps=0,
+                         loss_step_position="uniform")
     batch = _normalized(policy, ds, _windows(ds, policy.config, 6))
     kappa = torch.tensor([17, 20, 25, 32, 30, 18])
     batch["action_is_pad"] = torch.arange(33)[None, :] >= kappa[:, None]
@@ -317,6 +322,7 @@ def test_loss_at_the_window_start_trains_its_first_step_only(kind, play_root):
 
 def test_recognition_stride_reads_every_stride_th_frame(play_root):
     policy, ds = _policy("lmp", play_root, "t/play", policy_network="mlp", recognition_stride=4, loss_steps=8,
+                         loss_step_position="uniform",
                          kappa_high=32)
     batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
     kappa = torch.tensor([17, 26, 32])
@@ -379,7 +385,8 @@ def test_gmm_head_trains_ignores_actions_past_the_goal_and_decodes_a_component(p
     torch.manual_seed(0)
     policy, ds = _policy("gcbc", play_root, "t/play", action_head="gmm", gmm_components=3, chunk_size=4,
                          n_action_steps=4, kappa_low=16, kappa_high=16, min_goal_offset=0,
-                         window_sampling="uniform", loss_steps=0, policy_network="mlp", policy_mlp_dims=[64, 64],
+                         window_sampling="uniform", short_window_share=0.0,
+                         loss_step_position="uniform", loss_steps=0, policy_network="mlp", policy_mlp_dims=[64, 64],
                          goal_state_difference=True, action_sampling="mode")
     batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
     loss, _ = policy.forward(batch)
@@ -430,7 +437,8 @@ def test_velocity_frames_feed_the_motion_and_train_only_steps_with_k_frames_befo
     """velocity_frames=k: the scale is the batch's RMS k-frame change; steps < k leave the loss; at run time the
     network sees s(t) - s(t - k) (zero at an episode's first step), and a saved policy keeps its scale."""
     k = 2
-    policy, ds = _policy("gcbc", play_root, "t/play", policy_network=network, velocity_frames=k, kappa_low=19,
+    policy, ds = _policy("gcbc", play_root, "t/play", policy_network=network,
+                         loss_step_position="uniform", velocity_frames=k, kappa_low=19,
                          velocity_dims=8 if network == "rnn" else 0, kappa_high=32,
                          loss_steps=0, goal_state_difference=True)
     batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
@@ -474,7 +482,7 @@ def test_velocity_frames_feed_the_motion_and_train_only_steps_with_k_frames_befo
     for a, b in zip(chunks(loaded, frames), got, strict=True):
         torch.testing.assert_close(a, b)
     with pytest.raises(ValueError, match="velocity_frames=16"):
-        PreTrainedConfig.get_choice_class("gcbc")(velocity_frames=16)
+        PreTrainedConfig.get_choice_class("gcbc")(velocity_frames=16, loss_step_position="uniform")
 
 
 def test_standard_relative_targets_are_offsets_over_a_fitted_scale(play_root, tmp_path):

@@ -118,5 +118,5 @@ def test_short_windows_mixed_into_scene_change_ones(play_root):
     gcbc = PreTrainedConfig.get_choice_class("gcbc")
     with pytest.raises(ValueError, match="short_window_share=0.5 mixes short windows into scene-change"):
         gcbc(short_window_share=0.5, window_sampling="uniform")
-    with pytest.raises(ValueError, match="short_kappa_high=300"):
-        gcbc(short_window_share=0.5, short_kappa_high=300)
+    with pytest.raises(ValueError, match="short_kappa_high=10"):
+        gcbc(short_window_share=0.5, short_kappa_high=10)

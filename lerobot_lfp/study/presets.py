@@ -21,18 +21,22 @@ PAPER = {
 # With the paper's windows: kappa ~ U{16..32} on every step, and one loss weight for all action dims.
 PAPER_POLICY_NETWORK = {"policy_network": "rnn", "goal_state_difference": False, "chunk_size": 1,
                         "n_action_steps": 1, "kappa_low": 16, "kappa_high": 32, "min_goal_offset": 0,
-                        "window_sampling": "uniform", "loss_steps": 0, "continuous_loss_weight": 1.0}
+                        "window_sampling": "uniform", "loss_steps": 0, "continuous_loss_weight": 1.0,
+                        "loss_step_position": "uniform", "short_window_share": 0.0, "state_embedding_dim": 64,
+                        "standardise_goal_difference": False, "optimizer_lr": 0.0002, "relative_targets": "reach"}
 PAPER_RECIPE = ["--policy.action_space=absolute", "--policy.gripper_head=continuous",
                 "--policy.action_head=logistic_mixture", "--policy.num_mixtures=10", "--policy.num_bins=256",
                 "--policy.mixture_init_log_scale=0.0", "--policy.mixture_log_scale_min=-7.0",
                 *(f"--policy.{k}={str(v).lower()}" for k, v in PAPER_POLICY_NETWORK.items())]
-PAPER_RECIPE_LMP = ["--policy.beta=0.01", "--policy.recognition_stride=1"]  # lmp's own fields of the paper recipe
+# lmp's own fields of the paper recipe
+PAPER_RECIPE_LMP = ["--policy.beta=0.01", "--policy.recognition_stride=1", "--policy.replan_every=32"]
 
 
 # The study's three datasets (repo ids of the local LeRobotDatasets it collects).
 REPO_IDS = {"play": "local/lfp_play", "demos": "local/lfp_demos", "random": "local/lfp_random"}
 
-PIXEL_WINDOWS = ["--policy.window_sampling=uniform", "--policy.kappa_high=32", "--policy.loss_steps=0"]
+PIXEL_WINDOWS = ["--policy.window_sampling=uniform", "--policy.kappa_high=32", "--policy.loss_steps=0",
+                 "--policy.loss_step_position=uniform", "--policy.short_window_share=0"]
 
 
 @dataclass(frozen=True)

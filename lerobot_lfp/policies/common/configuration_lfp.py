@@ -212,9 +212,9 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
         if self.short_window_share > 0 and self.window_sampling != "scene_change":
             raise ValueError(f"short_window_share={self.short_window_share} mixes short windows into scene-change "
                              f"ones; window_sampling is {self.window_sampling!r}")
-        if self.short_window_share > 0 and not self.kappa_low <= self.short_kappa_high <= self.kappa_high:
-            raise ValueError(f"need kappa_low <= short_kappa_high <= kappa_high, got short_kappa_high="
-                             f"{self.short_kappa_high}, kappa {self.kappa_low}..{self.kappa_high}")
+        if self.short_window_share > 0 and self.short_kappa_high < self.kappa_low:  # above kappa_high: all short
+            raise ValueError(f"need kappa_low <= short_kappa_high, got short_kappa_high={self.short_kappa_high}, "
+                             f"kappa_low={self.kappa_low}")
         if self.action_head not in ACTION_HEADS:
             raise ValueError(f"action_head {self.action_head!r} is not one of {ACTION_HEADS}")
         if self.action_sampling not in ACTION_SAMPLING:
@@ -229,7 +229,8 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
                                                    or self.velocity_frames):
             raise ValueError(f"loss_step_position='start' trains one step per window: it needs policy_network='mlp' "
                              f"and loss_steps=1 without velocity_frames, got {self.policy_network!r}, "
-                             f"loss_steps={self.loss_steps}, velocity_frames={self.velocity_frames}")
+                             f"loss_steps={self.loss_steps}, velocity_frames={self.velocity_frames} (or set "
+                             f"loss_step_position='uniform')")
         if self.action_space not in ACTION_SPACES:
             raise ValueError(f"action_space {self.action_space!r} is not one of {ACTION_SPACES}")
         if self.relative_targets not in ("reach", "standard"):
@@ -334,6 +335,17 @@ class PlayRecipeConfig(RecipeConfig):
     kappa_high: int = 200
     min_goal_offset: int = 16
     window_sampling: str = "scene_change"
+    # Eighth session (lmp 58.8% over three seeds against gcbc's former defaults' 49.1%, results/recipe/): the plain
+    # reference MLP's inputs (the normalised state itself, goal - state over its own RMS), learning rate,
+    # standardised targets with one loss weight, goal mix; each window trained at its first step only.
+    state_embedding_dim: int = 0
+    standardise_goal_difference: bool = True
+    optimizer_lr: float = 1e-3
+    relative_targets: str = "standard"
+    continuous_loss_weight: float = 1.0
+    short_window_share: float = 0.5
+    loss_steps: int = 1
+    loss_step_position: str = "start"
 
 
 @dataclass

@@ -27,10 +27,12 @@ class LMPConfig(PlayRecipeConfig):
     # Plan recognition reads every this-many-th frame of the window (1: all, the paper's), which keeps the play
     # recipe's windows of up to 200 frames cheap.
     recognition_stride: int = 4
-    beta: float = 0.01  # KL weight, < 1 as in the paper
+    beta: float = 0.05  # KL weight, < 1 as in the paper (its 0.01: configs/lmp_paper.json); 0.05 won (eighth session)
     kl_warmup_steps: int = 0  # beta ramps linearly from 0 over this many optimizer steps
     free_bits: float = 0.0  # nats per window of KL that are not penalised
-    replan_every: int = 32  # run-time re-planning period (the paper's kappa)
+    # Run-time re-planning period: the paper's 32 (its kappa); 16 = one plan per chunk, what a plan trained at its
+    # window's first step (loss_step_position="start") describes.
+    replan_every: int = 16
     # Run time: "sample" draws each plan from the proposal (the paper's), "mean" takes the proposal's mean.
     plan_sampling: str = "sample"
 
