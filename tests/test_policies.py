@@ -169,7 +169,8 @@ def test_tiny_policy_overfits_a_few_windows(kind, network, play_root):
     torch.manual_seed(0)
     policy, ds = _policy(kind, play_root, "t/play", kappa_low=32, rnn_hidden_dim=64, num_bins=64,
                          policy_network=network,
-                         loss_step_position="uniform", policy_mlp_dims=[64, 64], goal_state_difference=network == "mlp")
+                         loss_step_position="uniform", policy_mlp_dims=[64, 64], goal_state_difference=network == "mlp",
+                         loss_steps=0, relative_targets="reach", standardise_goal_difference=False)
     batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
     first = _eval_nll(policy, batch)
     _fit(policy, batch, 1000)
@@ -206,7 +207,8 @@ def test_action_chunk_targets_are_the_next_actions_from_the_current_pose(kind, p
     """Entry j of step t's chunk is action t + j seen from the pose at t (scaled by j + 1), masked past kappa."""
     from lerobot_lfp.policies.common.processor_lfp import EE_POSE
 
-    policy, ds = _policy(kind, play_root, "t/play", chunk_size=4, n_action_steps=2, kappa_high=32)
+    policy, ds = _policy(kind, play_root, "t/play", chunk_size=4, n_action_steps=2, kappa_high=32,
+                         relative_targets="reach")
     batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
     kappa = torch.tensor([16, 20, 33])
     valid = torch.ones(3, 33, dtype=torch.bool)
@@ -250,7 +252,7 @@ def test_bad_input_errors(play_root, tmp_path):
     with pytest.raises(ValueError, match="kappa_low <= kappa_high.*kappa_low=40, kappa_high=32"):
         cls(kappa_low=40, kappa_high=32)
     with pytest.raises(ValueError, match="every episode is shorter than kappa_low=600"):
-        _policy("lmp", play_root, "t/play", kappa_low=600, kappa_high=700)
+        _policy("lmp", play_root, "t/play", kappa_low=600, kappa_high=700, short_kappa_high=600)
     with pytest.raises(ValueError, match=r"image_keys \['observation.images.static'\] are not cameras"):
         _policy("gcbc", play_root, "t/play", image_keys=["observation.images.static"])
     policy, ds = _policy("gcbc", play_root, "t/play")
@@ -342,7 +344,8 @@ def test_scene_change_windows_from_lerobots_own_loader(play_root):
     from lerobot_lfp.data.scene_changes import object_thresholds, scene_change_horizons
     from lerobot_lfp.envs.scene import STATE_NAMES
 
-    policy, ds = _policy("gcbc", play_root, "t/play", window_sampling="scene_change", kappa_high=120)
+    policy, ds = _policy("gcbc", play_root, "t/play", window_sampling="scene_change", kappa_high=120,
+                         short_window_share=0.0)
     raw = _windows(ds, policy.config, 48, seed=2)
     batch = _normalized(policy, ds, {k: (v.clone() if isinstance(v, torch.Tensor) else v) for k, v in raw.items()})
     assert not batch["action_is_pad"].any()
@@ -387,7 +390,7 @@ def test_gmm_head_trains_ignores_actions_past_the_goal_and_decodes_a_component(p
                          n_action_steps=4, kappa_low=16, kappa_high=16, min_goal_offset=0,
                          window_sampling="uniform", short_window_share=0.0,
                          loss_step_position="uniform", loss_steps=0, policy_network="mlp", policy_mlp_dims=[64, 64],
-                         goal_state_difference=True, action_sampling="mode")
+                         goal_state_difference=True, action_sampling="mode", relative_targets="reach")
     batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
     loss, _ = policy.forward(batch)
     changed = {k: (v.clone() if isinstance(v, torch.Tensor) else v) for k, v in batch.items()}
@@ -411,7 +414,7 @@ def test_gmm_head_trains_ignores_actions_past_the_goal_and_decodes_a_component(p
     loaded.eval()
     torch.testing.assert_close(loaded.predict_action_chunk(pre(dict(obs))), chunks[0])
     with pytest.raises(ValueError, match="need gmm_components >= 1 and gmm_min_std > 0, got 0"):
-        PreTrainedConfig.get_choice_class("gcbc")(action_head="gmm", gmm_components=0)
+        PreTrainedConfig.get_choice_class("gcbc")(action_head="gmm", gmm_components=0, relative_targets="reach")
 
 
 @pytest.mark.parametrize("steps", [500, 3000])
@@ -442,7 +445,7 @@ def test_velocity_frames_feed_the_motion_and_train_only_steps_with_k_frames_befo
                          velocity_dims=8 if network == "rnn" else 0, kappa_high=32,
                          loss_steps=0, goal_state_difference=True)
     batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
-    with pytest.raises(ValueError, match="velocity_scale was never fitted"):
+    with pytest.warns(UserWarning, match="velocity_scale was never fitted"):
         policy.eval()
         policy.window_outputs(batch)
     policy.train()
@@ -493,7 +496,7 @@ def test_standard_relative_targets_are_offsets_over_a_fitted_scale(play_root, tm
 
     policy, ds = _policy("gcbc", play_root, "t/play", relative_targets="standard", kappa_high=32)
     batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
-    with pytest.raises(ValueError, match="target_scale was never fitted"):
+    with pytest.warns(UserWarning, match="target_scale was never fitted"):
         policy._target_scale()
     policy.train()
     policy.forward(batch)
@@ -531,7 +534,7 @@ def test_standardised_goal_difference_is_divided_by_its_fitted_rms(play_root, tm
     batch = _normalized(policy, ds, _windows(ds, policy.config, 4))
     kappa = torch.tensor([17, 20, 26, 32])
     batch["action_is_pad"] = torch.arange(33)[None, :] >= kappa[:, None]
-    with pytest.raises(ValueError, match="difference_scale was never fitted"):
+    with pytest.warns(UserWarning, match="difference_scale was never fitted"):
         policy.eval()
         policy.window_outputs(batch)
     policy.train()

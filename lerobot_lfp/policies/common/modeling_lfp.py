@@ -15,6 +15,7 @@ executes `n_action_steps` of a chunk before taking the next one.
 from __future__ import annotations
 
 import logging
+import warnings
 
 import numpy as np
 import torch
@@ -145,9 +146,12 @@ def fit_rms_once(scale: Tensor, values: Tensor, floor: float) -> None:
 
 
 def fitted(scale: Tensor, name: str, option: str) -> Tensor:
-    """A scale set by `fit_rms_once`; a clear error for a policy used before any training step."""
+    """A scale set by `fit_rms_once`; ones, with a warning, for a policy used before any training step (an untrained
+    policy's actions mean nothing either way, and LeRobot's tools may run one, e.g. to check an env)."""
     if not bool(scale.any()):
-        raise ValueError(f"this policy's {name} was never fitted ({option}): train it first")
+        warnings.warn(f"this policy's {name} was never fitted ({option}): it has not been trained; using 1",
+                      stacklevel=2)
+        return torch.ones_like(scale)
     return scale
 
 
