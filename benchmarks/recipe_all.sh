@@ -130,6 +130,7 @@ S8=(
   "combo-start256-s2|--policy gcbc $S8T --seed 2 --batch-size 256 --set $ST8"
   "combo-start-stddiffnear-s0|--policy gcbc $S8T --seed 0 --batch-size 256 --set $ST8 standardise_goal_difference=true"
   "combo-start-stddiffnear-s1|--policy gcbc $S8T --seed 1 --batch-size 256 --set $ST8 standardise_goal_difference=true"
+  "combo-start-stddiffnear-s2|--policy gcbc $S8T --seed 2 --batch-size 256 --set $ST8 standardise_goal_difference=true"
   "lmp-combo-start-stddiffnear-s0|--policy lmp $S8T --seed 0 --batch-size 256 --set $ST8 standardise_goal_difference=true --variants {\"replan_every\":16} {\"replan_every\":16,\"plan_sampling\":\"mean\"}"
   "lmp-combo-start-stddiffnear-s1|--policy lmp $S8T --seed 1 --batch-size 256 --set $ST8 standardise_goal_difference=true"
   "lmp-start-beta0.05-s0|--policy lmp $S8T --seed 0 --batch-size 256 --set $ST8 standardise_goal_difference=true beta=0.05 --variants {\"replan_every\":16}"
@@ -141,7 +142,7 @@ S8REF=(
   "ref-s2|--seed 2" "ref-s3|--seed 3" "ref-nofloor-s0|--std-floor 1e-8"
   "ref-probemix-s0|--probe-mix" "ref-probemix-s1|--probe-mix --seed 1"
   "ref-statenorm-s0|--state-norm --std-floor 1e-8" "ref-statenorm-s1|--state-norm --std-floor 1e-8 --seed 1"
-  "ref-statenorm-floor-s0|--state-norm --std-floor 1e-3"
+  "ref-statenorm-floor-s0|--state-norm --std-floor 1e-3" "ref-fixedmix-s0|--fixed-mix"
 )
 if [[ "${1:-}" == s8* ]]; then
   for g in "${S8REF[@]}"; do $R8 ${g#*|} --name "${g%%|*}" 2>/dev/null; done
