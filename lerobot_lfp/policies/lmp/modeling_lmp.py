@@ -60,7 +60,7 @@ class LMPPolicy(LfpPolicy):
         goal_features = self.net.encode(g[:, None], {})[:, 0]
         mu, log_std = self.net.propose(features[:, 0], goal_features)
         z = mu + log_std.exp() * torch.randn(mu.shape, generator=generator, dtype=mu.dtype, device=mu.device)
-        difference = (g - s)[:, None] if self.net.use_difference else None
+        difference = self._difference(g - s)[:, None] if self.net.use_difference else None
         hidden, _ = self.net.rnn(self.net.policy_step_inputs(features, goal_features, z, None, difference))
         chunk = self._decode(hidden, ee_pose.repeat_interleave(samples, 0)[:, None])
         return chunk.view(b, samples, *chunk.shape[1:])
