@@ -333,7 +333,9 @@ def test_plan_prior_candidates_replay_the_lmp_chunks(fitted, play_root, tmp_path
     for thing in (policy, pre, post):
         thing.save_pretrained(mpc_dir)
     torch.manual_seed(0)
-    lmp_dir = save_untrained_policy("lmp", play_root, "test/play", tmp_path / "lmp", device="cpu")
+    # reach-scaled targets: an untrained lmp's standardised offsets (scale 1 before any training) run to metres
+    lmp_dir = save_untrained_policy("lmp", play_root, "test/play", tmp_path / "lmp", device="cpu",
+                                    relative_targets="reach")
     gcbc_cfg = PreTrainedConfig.get_choice_class("gcbc")()
     with pytest.raises(ValueError, match="must be an lmp"):
         check_prior_config(gcbc_cfg, policy.config.state_dim, "gcbc_dir")
