@@ -60,7 +60,21 @@ kappa_high=32 window_sampling=uniform loss_steps=0 continuous_loss_weight=1"
 OLD_LMP="recognition_stride=1"
 # bc's and mtbc's defaults before session 4: the same GRU with one action a step.
 OLD_DEMO="policy_network=rnn chunk_size=1 n_action_steps=1 loss_steps=0 continuous_loss_weight=1"
-# Session 3's trials ran against today's defaults (the play recipe below is what they made it): no pins.
+# Every gcbc / lmp trial up to the eighth session's ran against the play defaults before that session's: pinned
+# under everything else (a trial's own settings and the older pins above come after and win).
+PRE8="state_embedding_dim=64 standardise_goal_difference=false optimizer_lr=2e-4 relative_targets=reach \
+continuous_loss_weight=25 short_window_share=0 loss_steps=16 loss_step_position=uniform"
+PRE8_LMP="beta=0.01 replan_every=32"
+pin() {  # pin <arguments> <pins...>: put the pins first in the trial's --set
+  local args=$1; shift
+  if [[ $args == *"--set "* ]]; then echo "${args/--set /--set $* }"; else echo "$args --set $*"; fi
+}
+play_pins() {  # the pre-eighth-session play defaults for a gcbc / lmp trial, nothing for bc / mtbc
+  [[ $1 == *"--policy lmp"* ]] && { echo "$PRE8 $PRE8_LMP"; return; }
+  [[ $1 == *"--policy gcbc"* ]] && echo "$PRE8"
+  return 0
+}
+# Session 3's trials ran against the defaults of sessions 3-7 (the play recipe below is what they made it): only PRE8.
 B="--steps 2000 --cases 20"  # bc: 100 demos of one task, 20 validation cases
 M="--steps 3000 --tasks all --cases 4"  # mtbc: 100 demos of each task
 S3="--steps 3000 --tasks all --cases 8 --set window_sampling=scene_change kappa_high=200 loss_steps=16"
@@ -146,7 +160,10 @@ S8REF=(
 )
 if [[ "${1:-}" == s8* ]]; then
   for g in "${S8REF[@]}"; do $R8 ${g#*|} --name "${g%%|*}" 2>/dev/null; done
-  for t in "${S8[@]}"; do echo "== ${t%%|*}"; $T ${t#*|} --name "${t%%|*}" 2>/dev/null; done
+  for t in "${S8[@]}"; do
+    args=${t#*|}
+    echo "== ${t%%|*}"; $T $(pin "$args" "$(play_pins "$args")") --name "${t%%|*}" 2>/dev/null
+  done
   exit 0
 fi
 run() {
@@ -155,8 +172,10 @@ run() {
     local pins=$OLD
     [[ $args == *"--policy lmp"* ]] && pins="$OLD $OLD_LMP"
     [[ $args == *"--policy bc"* || $args == *"--policy mtbc"* ]] && pins=$OLD_DEMO
-    if [[ $args == *"--set "* ]]; then args=${args/--set /--set $pins }; else args="$args --set $pins"; fi
+    args=$(pin "$args" "$pins")
   fi
+  local play; play=$(play_pins "$args")
+  [[ -n $play ]] && args=$(pin "$args" "$play")
   echo "== $name"; $T $args --name "$name" 2>/dev/null
 }
 pids=()

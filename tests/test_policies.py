@@ -320,6 +320,8 @@ def test_loss_at_the_window_start_trains_its_first_step_only(kind, play_root):
         PreTrainedConfig.get_choice_class(kind)(policy_network="mlp", loss_steps=16, loss_step_position="start")
     with pytest.raises(ValueError, match="loss_step_position 'end' is not one of"):
         PreTrainedConfig.get_choice_class(kind)(loss_step_position="end")
+    with pytest.raises(ValueError, match="standardise_goal_difference=True scales the goal - state input"):
+        PreTrainedConfig.get_choice_class(kind)(goal_state_difference=False, standardise_goal_difference=True)
 
 
 def test_recognition_stride_reads_every_stride_th_frame(play_root):

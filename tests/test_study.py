@@ -124,6 +124,23 @@ def test_unknown_preset_is_refused():
     assert set(PRESETS) == {"smoke", "state", "pixels"}
 
 
+def test_state_preset_trains_each_type_at_its_own_batch(tmp_path):
+    """lmp and gcbc (one trained step a window) at 256 windows, the ablation's lmp too; the paper-recipe runs and
+    the demo policies at the preset's common batch."""
+    from lerobot_lfp.study.pipeline import Study
+
+    preset = get_preset("state")
+    jobs = {j.name: j for j in Study(preset, tmp_path / "work", tmp_path / "out").jobs()}
+
+    def batch(name: str) -> int:
+        (arg,) = [a for a in jobs[name].command() if a.startswith("--batch_size=")]
+        return int(arg.split("=")[1])
+
+    assert preset.batch_sizes == {"lmp": 256, "gcbc": 256} and preset.batch_size == 64
+    assert [batch(n) for n in ("train_lmp", "train_gcbc", "train_lmp_30min")] == [256, 256, 256]
+    assert [batch(n) for n in ("train_lmp_paper", "train_gcbc_paper", "train_mtbc", "train_mpc")] == [64] * 4
+
+
 def _states(n: int) -> np.ndarray:
     s = np.zeros((n, len(STATE_NAMES)), dtype=np.float32)
     s[:, STATE_NAMES.index("block_qw")] = 1

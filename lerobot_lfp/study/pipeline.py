@@ -59,8 +59,8 @@ class Study:
         ]
         trains = [self._train("lmp", "lmp", "play"), self._train("gcbc", "gcbc", "play"),
                   self._train("mtbc", "mtbc", "demos")]
-        trains += [self._train(f"{t}_paper", t, "play", extra=PAPER_RECIPE + (PAPER_RECIPE_LMP if t == "lmp" else []))
-                   for t in p.paper_recipe_policies]
+        trains += [self._train(f"{t}_paper", t, "play", extra=PAPER_RECIPE + (PAPER_RECIPE_LMP if t == "lmp" else []),
+                               batch=p.batch_size) for t in p.paper_recipe_policies]
         trains += [self._train(f"lmp_{m:g}min", "lmp", "play", minutes=m) for m in p.ablation_minutes]
         trains += [self._train(f"bc_{t}", "bc", "demos", task=t) for t in TASKS]
         evals = [self._eval_job(name, [name]) for name in ("lmp", "gcbc", "mtbc")]
@@ -74,14 +74,15 @@ class Study:
                 trains.append(self._goal_classifier_job())
             evals += [self._mpc_eval_job(goal) for goal in p.mpc_goals]
         # Longest first within each stage keeps both lanes busy to the end.
-        order = ["train_lmp", "train_gcbc", "train_mpc", *[f"train_{t}_paper" for t in p.paper_recipe_policies],
+        order = [*[f"train_{t}_paper" for t in p.paper_recipe_policies], "train_mpc", "train_lmp", "train_gcbc",
                  *[f"train_lmp_{m:g}min" for m in p.ablation_minutes], "train_mtbc"]
         trains.sort(key=lambda j: order.index(j.name) if j.name in order else len(order))
         return jobs + trains + evals
 
     def _train(self, name: str, policy: str, data: str, task: str | None = None, minutes: float | None = None,
-               extra: list[str] | None = None) -> Job:
+               extra: list[str] | None = None, batch: int | None = None) -> Job:
         p = self.p
+        batch = p.batch_of(policy) if batch is None else batch
         out = self.run_dir(name)
         steps = p.ablation_steps if minutes is not None else p.steps[policy]
         # Each play budget is trained like the main lmp and picked on validation: its own optimum, not a fixed step.
@@ -91,7 +92,7 @@ class Study:
             args = [*CLI, "train", f"--policy.type={policy}", f"--dataset.repo_id={REPO_IDS[data]}",
                     f"--dataset.root={self.data(data)}", "--dataset.video_backend=pyav", f"--output_dir={out}",
                     f"--job_name={name}", f"--steps={steps}", f"--save_freq={save}", "--eval_freq=0",
-                    "--log_freq=100", f"--batch_size={p.batch_size}", "--num_workers=0", f"--seed={p.seed}",
+                    "--log_freq=100", f"--batch_size={batch}", "--num_workers=0", f"--seed={p.seed}",
                     f"--policy.device={p.device}", "--wandb.enable=false", *p.policy_overrides.get(policy, []),
                     *(extra or [])]
             if task is not None:

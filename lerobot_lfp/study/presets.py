@@ -1,5 +1,5 @@
 """The sizes of one run of the study. `smoke` checks the machinery in CI, `state` fits 2 CPU cores in under
-2.5 hours (not yet run with these step counts), `pixels` is sized for one GPU."""
+2.5 hours, `pixels` is sized for one GPU."""
 
 from __future__ import annotations
 
@@ -59,6 +59,9 @@ class Preset:
     image_size: int = 128
     episode_length: int = 300
     batch_size: int = 64
+    # Per policy type, where it differs from `batch_size` (the play recipe's trials ran 256 windows a step: one
+    # trained step each, results/recipe/). The paper-recipe runs keep `batch_size`, the paper-era study's.
+    batch_sizes: dict[str, int] = field(default_factory=dict)
     eval_batch_size: int = 10
     device: str = "cpu"
     tsne_windows: int = 512
@@ -76,6 +79,9 @@ class Preset:
     mpc_test_episodes_per_task: int = 5
     goal_examples: int = 5
     seed: int = 1000
+
+    def batch_of(self, policy: str) -> int:
+        return self.batch_sizes.get(policy, self.batch_size)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -105,6 +111,8 @@ PRESETS = {
         save_every={"lmp": 1500, "gcbc": 1500, "mtbc": 1500, "bc": 500, "mpc": 6000},
         ablation_minutes=(30, 60), ablation_steps=7500, val_episodes_per_task=2, test_episodes_per_task=20,
         perturbations=(0.0, 0.1, 0.2, 0.3, 0.4), perturbed_episodes_per_task=10, mpc_goals=("state", "classifier"),
+        # lmp and gcbc train one step of each window (loss_step_position="start"): 256 windows, their trials' batch.
+        batch_sizes={"lmp": 256, "gcbc": 256},
     ),
     "pixels": Preset(
         name="pixels", play_minutes=180, episode_minutes=3, demos_per_task=100, random_minutes=60,

@@ -150,6 +150,12 @@ def versions() -> dict:
     return out
 
 
+def _batches(p: dict) -> str:
+    """"batch 64" or "batch 64; lmp 256, gcbc 256" (a preset's per-type batches, where it has them)."""
+    own = p.get("batch_sizes") or {}
+    return f"batch {p['batch_size']}" + ("; " + ", ".join(f"{k} {v}" for k, v in own.items()) if own else "")
+
+
 def _pct(x: float | None) -> str:
     return "n/a" if x is None else f"{100 * x:.1f}%"
 
@@ -198,7 +204,7 @@ def markdown(s: dict, files: dict[str, str]) -> str:
          f"Data: {p['play_minutes']:g} min of play, {p['demos_per_task']} expert demos per task "
          f"({s['ablation']['bc_demo_minutes']:g} min), {p['random_minutes']:g} min of random exploration. "
          f"Observations: {'cameras ' + ', '.join(p['cameras']) if p['cameras'] else 'state only'}. "
-         f"Training steps: {p['steps']} (batch {p['batch_size']}).", "",
+         f"Training steps: {p['steps']} ({_batches(p)}).", "",
          "## Success on the 18 tasks (Fig. 6a)", "",
          f"{p['test_episodes_per_task']} seeded test cases per task; the average is over tasks, the interval is "
          "Wilson's 95% on the pooled episodes.", "",
@@ -216,16 +222,17 @@ def markdown(s: dict, files: dict[str, str]) -> str:
         + " (bc: the set over its 18 policies).")
     b = s.get("budget") or {}
     if b:
-        L += ["", f"Training budget (optimizer steps, batch {p['batch_size']}; per minute of each policy's own "
+        L += ["", f"Training budget (optimizer steps, {_batches(p)}; per minute of each policy's own "
               "data, bc per task): " + ", ".join(f"{n} {v['steps']:,} ({v['steps_per_data_minute']:g}/min)"
                                             for n, v in b.items()) + "."]
     paper_names = s.get("paper_recipe") or []
     if paper_names:
         L += ["", "## The paper's recipe at this budget", "",
               "The same policy types trained with the paper's action recipe (absolute poses, one discretized "
-              "logistic mixture over all 8 action dims with the gripper; `configs/*_paper.json`), same data, steps "
-              "and test cases, beside this project's defaults (relative actions, MSE head, binary gripper head; "
-              "`results/recipe/`).", "", "| policy | defaults | paper's recipe | paper (reported) |",
+              "logistic mixture over all 8 action dims with the gripper, the paper's GRU over whole windows; "
+              f"`configs/*_paper.json`), same data, steps (batch {p['batch_size']}) and test cases, beside this "
+              "project's defaults (relative actions, MSE head, binary gripper head; `results/recipe/`).", "",
+              "| policy | defaults | paper's recipe | paper (reported) |",
               "|---|---|---|---|"]
         for name in paper_names:
             base = name.removesuffix("_paper")

@@ -231,6 +231,10 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
                              f"and loss_steps=1 without velocity_frames, got {self.policy_network!r}, "
                              f"loss_steps={self.loss_steps}, velocity_frames={self.velocity_frames} (or set "
                              f"loss_step_position='uniform')")
+        if self.standardise_goal_difference and not self.goal_state_difference:
+            raise ValueError("standardise_goal_difference=True scales the goal - state input, which "
+                             "goal_state_difference=False does not feed: set both True, or "
+                             "standardise_goal_difference=False")
         if self.action_space not in ACTION_SPACES:
             raise ValueError(f"action_space {self.action_space!r} is not one of {ACTION_SPACES}")
         if self.relative_targets not in ("reach", "standard"):

@@ -80,8 +80,15 @@ def gather_images(images: dict[str, Tensor], index: Tensor) -> dict[str, Tensor]
     return {key: gather_frame(v, index) for key, v in images.items()}
 
 
-def loss_steps(mask: Tensor, n: int) -> Tensor:
-    """(B, n) steps drawn uniformly, with replacement, from each window's steps where `mask` (B, K) is True."""
+def loss_steps(mask: Tensor, n: int, position: str = "uniform") -> Tensor:
+    """(B, n) trained steps of each window. "uniform": drawn with replacement from the steps where `mask` (B, K)
+    is True; "start": the window's first step (n must be 1), so goal offsets are uniform up to the horizon."""
+    if position == "start":
+        if n != 1:
+            raise ValueError(f"loss_step_position='start' trains one step per window, got loss_steps={n}")
+        return torch.zeros(mask.shape[0], 1, dtype=torch.long, device=mask.device)
+    if position != "uniform":
+        raise ValueError(f"loss step position {position!r} is not 'uniform' or 'start'")
     weights = mask.float()
     empty = weights.sum(1) == 0
     weights[empty, 0] = 1.0  # a window with no eligible step (cannot happen for kappa >= kappa_low) keeps step 0
@@ -340,10 +347,7 @@ class LfpPolicy(PreTrainedPolicy):
                 change = (state[:, f:] - state[:, :-f])[valid[:, f:] & valid[:, :-f]]
                 fit_rms_once(self.velocity_scale, change[:, : self.net.velocity_width], floor=1e-3)
         drawn = cfg.loss_steps and cfg.policy_network == "mlp"
-        if drawn and cfg.loss_step_position == "start":  # the first step: goal offsets uniform up to the horizon
-            steps = torch.zeros(b, 1, dtype=torch.long, device=mask.device)
-        else:
-            steps = loss_steps(mask, cfg.loss_steps) if drawn else None  # (B, n), or every step
+        steps = loss_steps(mask, cfg.loss_steps, cfg.loss_step_position) if drawn else None  # (B, n), or every step
         images = self._images(batch)
         stride = getattr(cfg, "recognition_stride", 1)
         if steps is None:
