@@ -8,7 +8,7 @@ Every row trains from scratch with the policy type's defaults (one thread, in th
 `benchmarks/recipe_trials.py`'s loop: the same policy, processors and windows as `lerobot-lfp train`),
 on validation cases only. Writes `results/learning/bench.json` and the README's `learning` table.
 
-    .venv/bin/python benchmarks/bench_learning.py            # about 25 minutes on one core
+    .venv/bin/python benchmarks/bench_learning.py            # about 30 minutes on one core
     .venv/bin/python benchmarks/bench_learning.py --quick    # the smallest budget of each
 """
 
@@ -27,6 +27,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from readme_tables import update_block  # noqa: E402
 from recipe_trials import build, simulate, train, validate  # noqa: E402
 
+# Each type's training batch: the play policies train one step of each window, 256 windows a step (their trials' and
+# the study's batch); bc 64.
+BATCH = {"bc": 64, "gcbc": 256, "lmp": 256}
 ROWS = [  # (policy, data, steps, validation tasks, cases per task)
     ("bc", "grasp_lift", 500, ["grasp_lift"], 20),
     ("bc", "grasp_lift", 2000, ["grasp_lift"], 20),
@@ -48,21 +51,23 @@ def run_row(policy: str, data: str, steps: int, tasks, cases: int, seed: int = 0
     states, actions = simulate("play", 60, seed) if on_play else simulate("demo", 100, seed, data)
     _, pol, pre, post, windows = build(policy, {}, states, actions, None if on_play else data)
     t0 = time.process_time()
-    train(pol, pre, windows, steps, 64, seed)
+    train(pol, pre, windows, steps, BATCH[policy], seed)
     cpu_min = (time.process_time() - t0) / 60
     task_list = list(TASKS) if tasks == "all" else tasks
     success = validate(pol, pre, post, task_list, cases, seed)
     return {"policy": policy, "data": "60 min of play" if on_play else f"100 demos of {data}", "steps": steps,
+            "batch_size": BATCH[policy],
             "train_cpu_minutes": round(cpu_min, 2), "val_success": round(success["average"], 4),
             "val_episodes": cases * len(task_list),
             "success_per_cpu_minute": round(success["average"] / max(cpu_min, 1e-9), 4)}
 
 
 def table(rows: list[dict]) -> str:
-    lines = ["| policy | data | optimizer steps (batch 64) | training CPU-min | validation success "
-             "| success per CPU-min |", "|---|---|---|---|---|---|"]
+    lines = ["| policy | data | optimizer steps | batch | training CPU-min | validation success "
+             "| success per CPU-min |", "|---|---|---|---|---|---|---|"]
     for r in rows:
-        lines.append(f"| `{r['policy']}` | {r['data']} | {r['steps']:,} | {r['train_cpu_minutes']:.1f} | "
+        lines.append(f"| `{r['policy']}` | {r['data']} | {r['steps']:,} | {r.get('batch_size', 64)} | "
+                     f"{r['train_cpu_minutes']:.1f} | "
                      f"{100 * r['val_success']:.1f}% of {r['val_episodes']} "
                      f"| {100 * r['success_per_cpu_minute']:.1f}% |")
     return "\n".join(lines)

@@ -150,6 +150,8 @@ S8=(
   "lmp-start-beta0.05-s0|--policy lmp $S8T --seed 0 --batch-size 256 --set $ST8 standardise_goal_difference=true beta=0.05 --variants {\"replan_every\":16}"
   "lmp-start-beta0.05-s1|--policy lmp $S8T --seed 1 --batch-size 256 --set $ST8 standardise_goal_difference=true beta=0.05 --variants {\"replan_every\":16}"
   "lmp-start-beta0.05-s2|--policy lmp $S8T --seed 2 --batch-size 256 --set $ST8 standardise_goal_difference=true beta=0.05 --variants {\"replan_every\":16}"
+  "lmp-start-beta0.1-replan16-s0|--policy lmp $S8T --seed 0 --batch-size 256 --set $ST8 standardise_goal_difference=true replan_every=16 beta=0.1"
+  "lmp-start-beta0.1-replan16-s1|--policy lmp $S8T --seed 1 --batch-size 256 --set $ST8 standardise_goal_difference=true replan_every=16 beta=0.1"
 )
 R8="$PY benchmarks/gc_mlp_reference.py --steps 3000 --cases 8 --chunk 16 --exec 16 --until-event 200 --event-mix 0.5"
 S8REF=(

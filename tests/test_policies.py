@@ -230,7 +230,7 @@ def test_action_chunk_targets_are_the_next_actions_from_the_current_pose(kind, p
 def test_select_action_executes_n_action_steps_of_each_chunk(network, play_root):
     policy, ds = _policy("gcbc", play_root, "t/play", chunk_size=4, n_action_steps=3, policy_network=network,
                          loss_step_position="uniform",
-                         goal_state_difference=network == "mlp")
+                         goal_state_difference=network == "mlp", standardise_goal_difference=network == "mlp")
     pre, _ = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
     obs = {"observation.state": ds[5]["observation.state"][None],
            "observation.robot_state": {"goal_state": ds[40]["observation.state"][None]}, "task": ["play"]}
