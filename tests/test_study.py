@@ -125,8 +125,8 @@ def test_unknown_preset_is_refused():
 
 
 def test_state_preset_trains_each_type_at_its_own_batch(tmp_path):
-    """lmp and gcbc (one trained step a window) at 256 windows, the ablation's lmp too; the paper-recipe runs and
-    the demo policies at the preset's common batch."""
+    """lmp and gcbc (one trained step a window) at 256 windows, the ablation's lmp too, and mpc (results/mpc's
+    batch); the paper-recipe runs and the demo policies at the preset's common batch."""
     from lerobot_lfp.study.pipeline import Study
 
     preset = get_preset("state")
@@ -136,9 +136,9 @@ def test_state_preset_trains_each_type_at_its_own_batch(tmp_path):
         (arg,) = [a for a in jobs[name].command() if a.startswith("--batch_size=")]
         return int(arg.split("=")[1])
 
-    assert preset.batch_sizes == {"lmp": 256, "gcbc": 256} and preset.batch_size == 64
-    assert [batch(n) for n in ("train_lmp", "train_gcbc", "train_lmp_30min")] == [256, 256, 256]
-    assert [batch(n) for n in ("train_lmp_paper", "train_gcbc_paper", "train_mtbc", "train_mpc")] == [64] * 4
+    assert preset.batch_sizes == {"lmp": 256, "gcbc": 256, "mpc": 256} and preset.batch_size == 64
+    assert [batch(n) for n in ("train_lmp", "train_gcbc", "train_lmp_30min", "train_mpc")] == [256] * 4
+    assert [batch(n) for n in ("train_lmp_paper", "train_gcbc_paper", "train_mtbc")] == [64] * 3
 
 
 def _states(n: int) -> np.ndarray:

@@ -111,8 +111,9 @@ PRESETS = {
         save_every={"lmp": 1500, "gcbc": 1500, "mtbc": 1500, "bc": 500, "mpc": 6000},
         ablation_minutes=(30, 60), ablation_steps=7500, val_episodes_per_task=2, test_episodes_per_task=20,
         perturbations=(0.0, 0.1, 0.2, 0.3, 0.4), perturbed_episodes_per_task=10, mpc_goals=("state", "classifier"),
-        # lmp and gcbc train one step of each window (loss_step_position="start"): 256 windows, their trials' batch.
-        batch_sizes={"lmp": 256, "gcbc": 256},
+        # lmp and gcbc train one step of each window (loss_step_position="start"): 256 windows, their trials' batch;
+        # mpc 256, the batch of results/mpc's 6,000 steps.
+        batch_sizes={"lmp": 256, "gcbc": 256, "mpc": 256},
     ),
     "pixels": Preset(
         name="pixels", play_minutes=180, episode_minutes=3, demos_per_task=100, random_minutes=60,
