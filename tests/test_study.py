@@ -118,6 +118,43 @@ def test_report_only_rewrites_the_report_from_finished_jobs(smoke, subprocess_en
     (out / "NOTES.md").unlink()
 
 
+def test_sigterm_stops_the_study_with_its_jobs(tmp_path, bin_dir, subprocess_env):
+    """`kill` on a running study ends it as Ctrl-C does: its job's subprocess goes too and its wall time is kept."""
+    import os
+    import signal
+    import time
+    from pathlib import Path
+
+    work = tmp_path / "work"
+    cmd = [str(bin_dir / "lerobot-lfp"), "reproduce", "--preset", "smoke", "--out", str(tmp_path / "results"),
+           "--work", str(work)]
+    proc = subprocess.Popen(cmd, env=subprocess_env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        assert proc.stdout.readline().startswith("[reproduce] start collect_play")
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=60) == 128 + signal.SIGTERM
+    finally:
+        proc.kill()
+
+    def job_processes() -> list[str]:  # live processes working on this study's directory
+        found = []
+        for p in Path("/proc").iterdir():
+            try:
+                line = (p / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+            except OSError:
+                continue
+            if p.name.isdigit() and int(p.name) != os.getpid() and str(work) in line:
+                found.append(line)
+        return found
+
+    deadline = time.time() + 10
+    while job_processes() and time.time() < deadline:
+        time.sleep(0.2)
+    assert job_processes() == []
+    assert len(json.loads((work / "timing.json").read_text())["sessions"]) == 1
+
+
 def test_unknown_preset_is_refused():
     with pytest.raises(ValueError, match="unknown preset 'big'"):
         get_preset("big")

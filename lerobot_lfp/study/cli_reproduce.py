@@ -18,9 +18,19 @@ def add_parser(sub) -> None:
                         "editing NOTES.md; jobs not done are left out where the report allows it (chains)")
 
 
+def _exit_on_sigterm(signum, frame) -> None:
+    """SIGTERM (`kill`, a scheduler) ends the study as Ctrl-C does: its running jobs are stopped and its wall time
+    so far is recorded, instead of the process vanishing and leaving its training subprocesses behind."""
+    raise SystemExit(128 + signum)
+
+
 def run(args: argparse.Namespace) -> int:
+    import signal
+
     from lerobot_lfp.study.pipeline import Study
     from lerobot_lfp.study.presets import get_preset
+
+    signal.signal(signal.SIGTERM, _exit_on_sigterm)
 
     preset = get_preset(args.preset)
     out = args.out or Path("results") / preset.name
