@@ -119,7 +119,8 @@ def test_report_only_rewrites_the_report_from_finished_jobs(smoke, subprocess_en
 
 
 def test_sigterm_stops_the_study_with_its_jobs(tmp_path, bin_dir, subprocess_env):
-    """`kill` on a running study ends it as Ctrl-C does: its job's subprocess goes too and its wall time is kept."""
+    """`kill` on a running study ends it as Ctrl-C does: its job goes too, with the job's own worker processes, and
+    the study's wall time so far is kept."""
     import os
     import signal
     import time
@@ -128,25 +129,30 @@ def test_sigterm_stops_the_study_with_its_jobs(tmp_path, bin_dir, subprocess_env
     work = tmp_path / "work"
     cmd = [str(bin_dir / "lerobot-lfp"), "reproduce", "--preset", "smoke", "--out", str(tmp_path / "results"),
            "--work", str(work)]
-    proc = subprocess.Popen(cmd, env=subprocess_env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
-    try:
-        assert proc.stdout.readline().startswith("[reproduce] start collect_play")
-        time.sleep(1.0)
-        proc.send_signal(signal.SIGTERM)
-        assert proc.wait(timeout=60) == 128 + signal.SIGTERM
-    finally:
-        proc.kill()
 
-    def job_processes() -> list[str]:  # live processes working on this study's directory
+    def job_processes() -> list[str]:  # live processes working on this study's directory, the runner's aside
         found = []
         for p in Path("/proc").iterdir():
             try:
                 line = (p / "cmdline").read_bytes().replace(b"\0", b" ").decode()
-            except OSError:
+                alive = (p / "stat").read_text().split(") ")[-1][0] != "Z"
+            except (OSError, IndexError):
                 continue
-            if p.name.isdigit() and int(p.name) != os.getpid() and str(work) in line:
+            if p.name.isdigit() and int(p.name) not in (os.getpid(), proc.pid) and str(work) in line and alive:
                 found.append(line)
         return found
+
+    proc = subprocess.Popen(cmd, env=subprocess_env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        assert proc.stdout.readline().startswith("[reproduce] start collect_play")
+        deadline = time.time() + 60  # until collection's worker pool is up beside it: the job's own children
+        while len(job_processes()) < 3 and time.time() < deadline:
+            time.sleep(0.2)
+        assert len(job_processes()) >= 3, job_processes()
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=60) == 128 + signal.SIGTERM
+    finally:
+        proc.kill()
 
     deadline = time.time() + 10
     while job_processes() and time.time() < deadline:

@@ -7,6 +7,7 @@ stopped. An `exclusive` job (collection, which uses every core itself) runs alon
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import time
 from collections.abc import Callable
@@ -71,7 +72,9 @@ def run_jobs(jobs: list[Job], work: Path, lanes: int, env: dict[str, str], log: 
                 fh = open(logs / f"{job.name}.log", "w")  # noqa: SIM115  (closed when the job ends)
                 fh.write(" ".join(cmd) + "\n\n")
                 fh.flush()
-                proc = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=full_env)
+                # Its own process group, so stopping the study stops the job's own children too (collection's
+                # worker pool), not only the job.
+                proc = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=full_env, start_new_session=True)
                 running[job.name] = (proc, time.time(), fh, job.exclusive)
                 pending.remove(job)
                 log(f"start {job.name}")
@@ -82,5 +85,9 @@ def run_jobs(jobs: list[Job], work: Path, lanes: int, env: dict[str, str], log: 
             time.sleep(0.5)
     finally:
         for proc, _, fh, _ in running.values():
-            proc.kill()
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:  # it ended on its own meanwhile
+                pass
+            proc.wait()
             fh.close()
