@@ -27,9 +27,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from readme_tables import update_block  # noqa: E402
 from recipe_trials import build, simulate, train, validate  # noqa: E402
 
-# Each type's training batch: the play policies train one step of each window, 256 windows a step (their trials' and
-# the study's batch); bc 64.
-BATCH = {"bc": 64, "gcbc": 256, "lmp": 256}
 ROWS = [  # (policy, data, steps, validation tasks, cases per task)
     ("bc", "grasp_lift", 500, ["grasp_lift"], 20),
     ("bc", "grasp_lift", 2000, ["grasp_lift"], 20),
@@ -38,6 +35,14 @@ ROWS = [  # (policy, data, steps, validation tasks, cases per task)
     ("lmp", "play", 1000, "all", 2),
     ("lmp", "play", 3000, "all", 2),
 ]
+
+
+def batch_size(policy: str) -> int:
+    """Each type's training batch, the study's (`state` preset): the play policies train one step of each window,
+    256 windows a step; bc 64."""
+    from lerobot_lfp.study.presets import get_preset
+
+    return get_preset("state").batch_of(policy)
 
 
 def run_row(policy: str, data: str, steps: int, tasks, cases: int, seed: int = 0) -> dict:
@@ -51,12 +56,13 @@ def run_row(policy: str, data: str, steps: int, tasks, cases: int, seed: int = 0
     states, actions = simulate("play", 60, seed) if on_play else simulate("demo", 100, seed, data)
     _, pol, pre, post, windows = build(policy, {}, states, actions, None if on_play else data)
     t0 = time.process_time()
-    train(pol, pre, windows, steps, BATCH[policy], seed)
+    batch = batch_size(policy)
+    train(pol, pre, windows, steps, batch, seed)
     cpu_min = (time.process_time() - t0) / 60
     task_list = list(TASKS) if tasks == "all" else tasks
     success = validate(pol, pre, post, task_list, cases, seed)
     return {"policy": policy, "data": "60 min of play" if on_play else f"100 demos of {data}", "steps": steps,
-            "batch_size": BATCH[policy],
+            "batch_size": batch,
             "train_cpu_minutes": round(cpu_min, 2), "val_success": round(success["average"], 4),
             "val_episodes": cases * len(task_list),
             "success_per_cpu_minute": round(success["average"] / max(cpu_min, 1e-9), 4)}

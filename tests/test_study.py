@@ -119,8 +119,9 @@ def test_report_only_rewrites_the_report_from_finished_jobs(smoke, subprocess_en
 
 
 def test_sigterm_stops_the_study_with_its_jobs(tmp_path, bin_dir, subprocess_env):
-    """`kill` on a running study ends it as Ctrl-C does: its job goes too, with the job's own worker processes, and
-    the study's wall time so far is kept."""
+    """`kill` on a running study ends it as Ctrl-C does: the running job and its worker processes are gone and the
+    study's wall time so far is kept. (Collection's pool workers also exit once their parent dies, so this checks
+    the SIGTERM handling, not that jobs are stopped as process groups.)"""
     import os
     import signal
     import time

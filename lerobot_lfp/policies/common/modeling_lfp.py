@@ -82,13 +82,10 @@ def gather_images(images: dict[str, Tensor], index: Tensor) -> dict[str, Tensor]
 
 def loss_steps(mask: Tensor, n: int, position: str = "uniform") -> Tensor:
     """(B, n) trained steps of each window. "uniform": drawn with replacement from the steps where `mask` (B, K)
-    is True; "start": the window's first step (n must be 1), so goal offsets are uniform up to the horizon."""
+    is True; "start": the window's first step, so goal offsets are uniform up to the horizon (the config checks
+    the position and that "start" comes with n = 1)."""
     if position == "start":
-        if n != 1:
-            raise ValueError(f"loss_step_position='start' trains one step per window, got loss_steps={n}")
         return torch.zeros(mask.shape[0], 1, dtype=torch.long, device=mask.device)
-    if position != "uniform":
-        raise ValueError(f"loss step position {position!r} is not 'uniform' or 'start'")
     weights = mask.float()
     empty = weights.sum(1) == 0
     weights[empty, 0] = 1.0  # a window with no eligible step (cannot happen for kappa >= kappa_low) keeps step 0
