@@ -41,6 +41,21 @@ def make_policy(checkpoint: str | None, **fields) -> MPCPolicy:
     return policy
 
 
+def pixel_policy(config: Path) -> MPCPolicy:
+    """The pixel variant at a config file's policy settings (its cameras at the env's image size), initial weights."""
+    import json
+
+    raw = json.loads(config.read_text())
+    fields = {k: tuple(v) if k == "model_hidden_dims" else v for k, v in raw["policy"].items() if k != "type"}
+    size = raw["env"]["image_size"]
+    cfg = MPCConfig(**{**fields, "device": "cpu"})
+    cameras = {k: PolicyFeature(type=FeatureType.VISUAL, shape=(3, size, size)) for k in cfg.image_keys}
+    cfg.input_features, cfg.output_features = {**FEATURES, **cameras}, dict(OUTPUTS)
+    policy = MPCPolicy(cfg)
+    policy.model.change_scale.fill_(0.01)
+    return policy
+
+
 def ms_per_plan(policy: MPCPolicy, repeats: int = 30) -> float:
     """The policy's own measurement (`MPCPolicy.planning_ms`, which the study reports too)."""
     torch.manual_seed(0)
@@ -51,6 +66,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--checkpoint", default=None)
     ap.add_argument("--out", type=Path, default=Path("results/mpc/speed.md"))
+    ap.add_argument("--pixel-config", type=Path, default=Path("configs/mpc_pixels.json"))
     args = ap.parse_args()
     torch.set_num_threads(1)
     default = MPCConfig()
@@ -67,6 +83,12 @@ def main() -> None:
         lines.append(f"| {n} | " + " | ".join(row) + " |")
     members = [f"{m}: {ms_per_plan(make_policy(args.checkpoint, ensemble_size=m)):.1f} ms" for m in (1, 3, 5, 8)]
     lines += ["", "By ensemble size (defaults otherwise): " + ", ".join(members) + ".", ""]
+    pixel = pixel_policy(args.pixel_config)
+    c = pixel.config
+    lines += [f"Pixel variant at `{args.pixel_config}`'s settings ({len(c.image_keys)} cameras of {c.image_size} px "
+              f"encoded to a {c.latent_dim}-d latent, {c.ensemble_size} members of {list(c.model_hidden_dims)}, "
+              f"{c.num_samples} samples, horizon {c.horizon}; sized for a GPU): "
+              f"**{ms_per_plan(pixel, repeats=10):.1f} ms** per planning step on this CPU.", ""]
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text("\n".join(lines))
     print("\n".join(lines))

@@ -34,7 +34,10 @@ def test_config_parses(path):
     assert ("pixels" in path.stem) == bool(cfg.env.cameras)
 
 
-@pytest.mark.parametrize("path", [p for p in CONFIGS if p.stem.endswith(("_paper", "_pixels"))], ids=lambda p: p.stem)
+PLAY_RECIPE_CONFIGS = [p for p in CONFIGS if p.stem.endswith(("_paper", "_pixels")) and not p.stem.startswith("mpc")]
+
+
+@pytest.mark.parametrize("path", PLAY_RECIPE_CONFIGS, ids=lambda p: p.stem)
 def test_paper_and_pixel_configs_pin_the_paper_policy_network(path):
     """The defaults move with each session's trials; these configs must keep meaning the paper's GRU recipe."""
     import json
@@ -43,3 +46,11 @@ def test_paper_and_pixel_configs_pin_the_paper_policy_network(path):
 
     policy = json.loads(path.read_text())["policy"]
     assert {k: policy.get(k) for k in PAPER_POLICY_NETWORK} == PAPER_POLICY_NETWORK
+
+
+def test_the_pixel_mpc_config_reads_the_cameras_its_env_renders():
+    import json
+
+    cfg = json.loads((Path(__file__).parents[1] / "configs" / "mpc_pixels.json").read_text())
+    cameras = sorted(k.rsplit(".", 1)[-1] for k in cfg["policy"]["image_keys"])
+    assert cameras == sorted(cfg["env"]["cameras"])

@@ -29,7 +29,7 @@ SMALL = {"ensemble_size": 3, "model_hidden_dims": (128, 128), "train_horizon": 5
 
 
 BAD = [("num_elites", 500), ("horizon", 0), ("n_action_steps", 20), ("planner", "mppi"), ("min_std", 0.0),
-       ("image_keys", ["observation.images.front"]), ("cost_weights", {"door": -1.0}), ("goal", "image"),
+       ("cost_weights", {"door": -1.0}), ("goal", "image"),
        ("goal", "classifier"), ("goal_classifier_hidden_dim", 0), ("goal_classifier_cost", "prob"),
        ("prior_samples", 0), ("prior_policy_path", "/some/lmp")]
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from lerobot.configs.policies import PreTrainedConfig
-from lerobot.configs.types import NormalizationMode
+from lerobot.configs.types import FeatureType, NormalizationMode
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_lfp.policies.common.configuration_lfp import WindowHooks
@@ -95,7 +95,20 @@ class MPCConfig(WindowHooks, PreTrainedConfig):
     lr_warmup_fraction: float = 0.02
     push_to_hub: bool = False
     pretrained_revision: str | None = None  # 0.6 writes it; declared so 0.4.4 loads 0.6 checkpoints
-    image_keys: list[str] | None = field(default_factory=list)  # state only (the pixel variant is not built yet)
+    # Pixels: with `image_keys` (cameras of the dataset, e.g. ["observation.images.static"]) the model lives in a
+    # latent space learned from those cameras (policies/mpc/latent.py: encoder, decoder, latent dynamics), joined with
+    # the robot's own sensing, the observation.state parts named by the prefixes `proprio_names`; the rest of the
+    # state (objects, articulations) is not used. The goal is the goal image(s) with the goal state's proprio part; the
+    # cost is the latent's squared distance, `latent_cost_weight` a dimension, plus `cost_weights` on the proprio dims.
+    # Training adds the decoder's reconstruction of every frame and of the predicted frames to the rolled-out loss.
+    # Empty: plan on observation.state itself.
+    image_keys: list[str] | None = field(default_factory=list)
+    proprio_names: list[str] = field(default_factory=lambda: ["ee_", "gripper_width"])
+    latent_dim: int = 64
+    decoder_size: int = 32
+    latent_cost_weight: float = 1.0
+    reconstruction_weight: float = 1.0
+    predicted_reconstruction_weight: float = 1.0
 
     normalization_mapping: dict[str, NormalizationMode] = field(
         default_factory=lambda: {
@@ -135,7 +148,7 @@ class MPCConfig(WindowHooks, PreTrainedConfig):
         if self.goal_classifier_hidden_dim < 1:
             raise ValueError(f"goal_classifier_hidden_dim must be >= 1, got {self.goal_classifier_hidden_dim}")
         if self.image_keys:
-            raise ValueError(f"mpc plans on observation.state only; got image_keys={self.image_keys}")
+            self._check_pixel_settings()
         if self.prior_samples < 1:
             raise ValueError(f"prior_samples must be >= 1, got {self.prior_samples}")
         if self.prior_policy_path is not None:
@@ -147,6 +160,40 @@ class MPCConfig(WindowHooks, PreTrainedConfig):
                 raise ValueError(f"num_elites ({self.num_elites}) must be <= prior_samples + 1 "
                                  f"({self.prior_samples + 1}): the first round scores the prior's plans and the "
                                  "warm start")
+
+    def _check_pixel_settings(self) -> None:
+        if self.goal != "state":
+            raise ValueError(f"the pixel mpc (image_keys={self.image_keys}) plans toward goal images: goal must be "
+                             f"'state', got goal={self.goal!r}")
+        if self.prior_policy_path is not None:
+            raise ValueError(f"the pixel mpc (image_keys={self.image_keys}) takes no plan prior; got "
+                             f"prior_policy_path={self.prior_policy_path!r}")
+        if not self.proprio_names:
+            raise ValueError("the pixel mpc needs the hand's pose in its model: proprio_names must name the "
+                             "observation.state parts it joins to the latent (e.g. ['ee_', 'gripper_width'])")
+        if self.latent_dim < 1:
+            raise ValueError(f"latent_dim must be >= 1, got {self.latent_dim}")
+        if self.decoder_size < 8 or self.decoder_size & (self.decoder_size - 1):
+            raise ValueError(f"decoder_size must be a power of two >= 8, got {self.decoder_size}")
+        weights = {"latent_cost_weight": self.latent_cost_weight, "reconstruction_weight": self.reconstruction_weight,
+                   "predicted_reconstruction_weight": self.predicted_reconstruction_weight}
+        negative = {k: v for k, v in weights.items() if v < 0}
+        if negative:
+            raise ValueError(f"these pixel mpc weights must be >= 0: {negative}")
+
+    @property
+    def pixels(self) -> bool:
+        return bool(self.image_keys)
+
+    @property
+    def camera_keys(self) -> list[str]:
+        """The cameras the model reads (none: the state variant), as the evaluation runner asks every config."""
+        return sorted(self.image_keys or [])
+
+    @property
+    def image_size(self) -> int:
+        """The cameras' side in pixels (all cameras share it; `validate_features` checks)."""
+        return self.input_features[self.image_keys[0]].shape[-1] if self.pixels else 0
 
     # ----- windows, as lerobot-lfp train's in-memory sampler and LeRobot's loader read them -----------------
     @property
@@ -183,3 +230,11 @@ class MPCConfig(WindowHooks, PreTrainedConfig):
                              f"action has {self.action_dim} dims")
         if self.state_dim < 7:
             raise ValueError(f"{OBS_STATE} has {self.state_dim} dims; mpc needs the end-effector pose as its first 7")
+        cameras = sorted(k for k, ft in self.input_features.items() if ft.type is FeatureType.VISUAL)
+        missing = [k for k in self.image_keys or [] if k not in cameras]
+        if missing:
+            raise ValueError(f"image_keys {missing} are not cameras of the dataset; it has {cameras or 'none'}")
+        shapes = {k: tuple(self.input_features[k].shape) for k in self.image_keys or []}
+        bad = {k: s for k, s in shapes.items() if len(s) != 3 or s[0] != 3 or s[1] != s[2]}
+        if bad or len(set(shapes.values())) > 1:
+            raise ValueError(f"the pixel mpc needs square (3, H, H) cameras of one size; got {shapes}")

@@ -55,12 +55,16 @@ class EnsembleDynamics(nn.Module):
         return state + self.out(x) * self.change_scale * self.predicted
 
     @torch.no_grad()
-    def fit_change_scale(self, states: Tensor) -> None:
-        """Set `change_scale` from windows of states (..., T, D), once: the RMS one-step change, floored at 1e-3."""
+    def fit_change_scale(self, states: Tensor, unit_dims: int = 0) -> None:
+        """Set `change_scale` from windows of states (..., T, D), once: the RMS one-step change, floored at 1e-3.
+        The first `unit_dims` get 1 instead (the pixel variant's layer-normed latent, whose scale is fixed by
+        construction and whose windows' changes are those of an encoder still learning)."""
         if bool(self.change_scale.any()):
             return
         change = (states[..., 1:, :] - states[..., :-1, :]).reshape(-1, states.shape[-1])
-        self.change_scale.copy_(change.pow(2).mean(0).sqrt().clamp(min=1e-3))
+        scale = change.pow(2).mean(0).sqrt().clamp(min=1e-3)
+        scale[:unit_dims] = 1.0
+        self.change_scale.copy_(scale)
 
     def rollout(self, state: Tensor, actions: Tensor) -> Tensor:
         """Every member's prediction along a sequence: state (N, D) or (E, N, D), actions (N, H, A) or

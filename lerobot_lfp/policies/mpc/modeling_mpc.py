@@ -22,6 +22,7 @@ from lerobot_lfp.policies.mpc.configuration_mpc import MPCConfig
 from lerobot_lfp.policies.mpc.cost import goal_cost, state_weights
 from lerobot_lfp.policies.mpc.dynamics import EnsembleDynamics
 from lerobot_lfp.policies.mpc.goal_classifier import GoalClassifiers, classifier_cost
+from lerobot_lfp.policies.mpc.latent import LatentWorld
 from lerobot_lfp.policies.mpc.plan_prior import load_prior
 from lerobot_lfp.policies.mpc.planner import cem_plan, shift
 
@@ -51,10 +52,6 @@ class MPCPolicy(PreTrainedPolicy):
         super().__init__(config)
         config.validate_features()
         self.config = config
-        self.model = EnsembleDynamics(config.ensemble_size, config.state_dim, MODEL_ACTION_DIM,
-                                      tuple(config.model_hidden_dims))
-        self.codec = ActionCodec("relative", False, config.relative_position_scale, config.relative_rotation_scale,
-                                 config.action_dim)
         names = config.state_names
         if names is None and dataset_meta is not None:
             names = dataset_meta.features.get(OBS_STATE, {}).get("names")
@@ -65,9 +62,21 @@ class MPCPolicy(PreTrainedPolicy):
                              f"{config.state_dim} dims (set --policy.state_names)")
         config.state_names = list(names)
         # Derived from the config at every load (not saved), so overriding the weights of a saved policy takes effect.
-        self.register_buffer("cost_weight", state_weights(config.state_names, config.cost_weights), persistent=False)
-        self.register_buffer("loss_weight", state_weights(config.state_names, config.model_loss_weights, default=1.0),
-                             persistent=False)
+        cost_weight = state_weights(config.state_names, config.cost_weights)
+        loss_weight = state_weights(config.state_names, config.model_loss_weights, default=1.0)
+        self.world: LatentWorld | None = None
+        if config.pixels:  # the model's state: the cameras' latent, then the proprio dims
+            index = proprio_index(config.state_names, config.proprio_names)
+            self.register_buffer("proprio_index", index, persistent=False)
+            self.world = LatentWorld(config.camera_keys, config.image_size, config.latent_dim, config.decoder_size)
+            cost_weight = torch.cat([torch.full((config.latent_dim,), config.latent_cost_weight), cost_weight[index]])
+            loss_weight = torch.cat([torch.ones(config.latent_dim), loss_weight[index]])
+        self.register_buffer("cost_weight", cost_weight, persistent=False)
+        self.register_buffer("loss_weight", loss_weight, persistent=False)
+        self.model = EnsembleDynamics(config.ensemble_size, len(cost_weight), MODEL_ACTION_DIM,
+                                      tuple(config.model_hidden_dims))
+        self.codec = ActionCodec("relative", False, config.relative_position_scale, config.relative_rotation_scale,
+                                 config.action_dim)
         self.model.predicted.copy_((self.loss_weight > 0).float())
         self.goal_classifiers = (GoalClassifiers(len(config.goal_tasks), config.state_dim,
                                                  config.goal_classifier_hidden_dim)
@@ -91,10 +100,17 @@ class MPCPolicy(PreTrainedPolicy):
         self._start: Tensor | None = None  # (B, D) goal=classifier: the state when the row's task was given
 
     def forward(self, batch: dict[str, Tensor], reduction: str = "mean") -> tuple[Tensor, dict]:
-        errors, mask = self._rollout_errors(batch)
+        parts = self._window_losses(batch)
+        errors, mask = parts["prediction"], parts["mask"]
         per_window = (errors * mask).sum(1) / mask.sum(1).clamp(min=1)  # (B,)
         info = {"model_error_h1": float(errors[:, 0].mean().detach()),
                 f"model_error_h{errors.shape[1]}": float(errors[:, -1].mean().detach())}
+        if self.world is not None:  # pixels: the decoder's reconstructions make the latent describe the scene
+            predicted_recon = (parts["predicted_reconstruction"] * mask).sum(1) / mask.sum(1).clamp(min=1)
+            per_window = (per_window + self.config.reconstruction_weight * parts["reconstruction"]
+                          + self.config.predicted_reconstruction_weight * predicted_recon)
+            info["reconstruction"] = float(parts["reconstruction"].mean().detach())
+            info["predicted_reconstruction"] = float(predicted_recon.mean().detach())
         if reduction == "none":
             return per_window, info
         loss = per_window.mean()
@@ -103,21 +119,23 @@ class MPCPolicy(PreTrainedPolicy):
 
     @torch.no_grad()
     def validation_metrics(self, batch: dict[str, Tensor]) -> dict[str, float]:
-        """The held-out prediction error (mean squared, normalised state) after 1, H/2 and H rolled-out steps, beside
-        that of predicting no change at all (the reference a model must beat)."""
+        """The held-out prediction error (mean squared, normalised state; with pixels, the latent and proprio dims)
+        after 1, H/2 and H rolled-out steps, beside that of predicting no change at all (the reference a model must
+        beat); with pixels also the decoder's reconstruction error (summed over pixels)."""
         was_training = self.training
         self.eval()
         try:
-            errors, _ = self._rollout_errors(batch)
+            parts = self._window_losses(batch)
         finally:
             self.train(was_training)
+        errors, still = parts["prediction"], parts["no_change"]
         h = errors.shape[1]
-        state = batch[OBS_STATE]
-        still = self._weighted_mean((state[:, 1 : h + 1] - state[:, :1]) ** 2)  # (B, H)
         out = {}
         for k in sorted({1, max(1, h // 2), h}):
             out[f"val_model_error_h{k}"] = float(errors[:, k - 1].mean())
             out[f"val_no_change_error_h{k}"] = float(still[:, k - 1].mean())
+        if "reconstruction" in parts:
+            out["val_reconstruction"] = float(parts["reconstruction"].mean())
         return out
 
     @torch.no_grad()
@@ -189,6 +207,8 @@ class MPCPolicy(PreTrainedPolicy):
         goal[:, :3] = 0.5
         batch = {OBS_STATE: torch.stack([torch.zeros(1, d), goal], 1), EE_POSE: pose,
                  "task": [task or (self.config.goal_tasks or ["none"])[0]]}
+        size = self.config.image_size
+        batch.update({k: torch.rand(1, 2, 3, size, size) for k in self.config.camera_keys})
         self.reset()
         times = []
         for i in range(repeats + 3):
@@ -239,8 +259,10 @@ class MPCPolicy(PreTrainedPolicy):
         return card_head(dataset_repo_id, model_type, license, tags)
 
     # ----- helpers ---------------------------------------------------------------------------------
-    def _rollout_errors(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
-        """Squared error of every member's rolled-out prediction, per window and step: (B, H) and its mask."""
+    def _window_losses(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
+        """Per window and step (B, H): the rolled-out prediction's squared error (the members' mean, under the
+        model's loss weights), that of predicting no change, and the mask of real next frames; with pixels also the
+        reconstructions (`LatentWorld.losses`)."""
         state, actions = batch[OBS_STATE], batch[ACTION]
         if state.dim() != 3:
             raise ValueError(f"{OBS_STATE} has shape {tuple(state.shape)}; training expects windows (B, T, D)")
@@ -250,16 +272,27 @@ class MPCPolicy(PreTrainedPolicy):
         h = self.config.train_horizon
         if state.shape[1] < h + 1:
             raise ValueError(f"windows of {state.shape[1]} frames; train_horizon={h} needs {h + 1}")
+        encoded, _ = self.codec.encode(actions[:, :h], ee_pose[:, :h])
+        pad = batch.get(f"{OBS_STATE}_is_pad")
+        valid = (torch.ones(state.shape[0], h, dtype=torch.bool, device=state.device) if pad is None
+                 else ~pad[:, 1 : h + 1])
+        valid = valid & ~batch.get(f"{ACTION}_is_pad", torch.zeros_like(valid, dtype=torch.bool))[:, :h]
+        if self.world is not None:
+            proprio = state[:, : h + 1].index_select(-1, self.proprio_index)
+            if self.training:
+                latent = proprio.new_zeros(*proprio.shape[:-1], self.config.latent_dim)
+                self.model.fit_change_scale(self.world.join(latent, proprio), unit_dims=self.config.latent_dim)
+            self._check_trained()
+            images = {k: batch[k][:, : h + 1] for k in self.config.camera_keys if k in batch}
+            out = self.world.losses(self.model, images, proprio, encoded, self.loss_weight)
+            return {**out, "mask": valid.float()}
         if self.training:
             self.model.fit_change_scale(state[:, : h + 1])
         self._check_trained()
-        encoded, _ = self.codec.encode(actions[:, :h], ee_pose[:, :h])
         predicted = self.model.rollout(state[:, 0], encoded)  # (E, B, H, D)
         errors = self._weighted_mean((predicted - state[None, :, 1 : h + 1]) ** 2).mean(0)  # (B, H)
-        pad = batch.get(f"{OBS_STATE}_is_pad")
-        valid = torch.ones_like(errors, dtype=torch.bool) if pad is None else ~pad[:, 1 : h + 1]
-        valid = valid & ~batch.get(f"{ACTION}_is_pad", torch.zeros_like(valid, dtype=torch.bool))[:, :h]
-        return errors, valid.float()
+        still = self._weighted_mean((state[:, 1 : h + 1] - state[:, :1]) ** 2)
+        return {"prediction": errors, "no_change": still, "mask": valid.float()}
 
     def _check_trained(self) -> None:
         if not bool(self.model.change_scale.any()):
@@ -299,6 +332,8 @@ class MPCPolicy(PreTrainedPolicy):
         return (squared * self.loss_weight).sum(-1) / self.loss_weight.sum().clamp(min=1e-8)
 
     def _inputs(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor, Tensor]:
+        """The current and goal states in the model's space (B, D) (with pixels: the cameras' latents joined with the
+        proprio dims) and the raw end-effector pose (B, 7)."""
         state = batch[OBS_STATE]
         if state.dim() != 3 or state.shape[1] != 2:
             raise ValueError(f"mpc needs a goal: {OBS_STATE} stacked as (B, 2, D) with the goal (the playground env "
@@ -308,4 +343,23 @@ class MPCPolicy(PreTrainedPolicy):
             raise ValueError(f"mpc needs the raw end-effector pose {EE_POSE} (its processor's lfp_raw_ee_pose step)")
         if ee_pose.dim() == 3:
             ee_pose = ee_pose[:, 0]
+        if self.world is not None:
+            images = {}
+            for key in self.config.camera_keys:
+                image = batch.get(key)
+                if image is None or image.dim() != 5 or image.shape[1] != 2:
+                    raise ValueError(f"the pixel mpc needs {key} stacked with its goal image as (B, 2, 3, H, W) (the "
+                                     f"playground env with this camera and the lfp_stack_goal step do this); got "
+                                     f"{None if image is None else tuple(image.shape)}")
+                images[key] = image
+            state = self.world.join(self.world.encode(images), state.index_select(-1, self.proprio_index))
         return state[:, 0], state[:, 1], ee_pose
+
+
+def proprio_index(names: list[str], prefixes: list[str]) -> Tensor:
+    """The indices of observation.state's parts whose names start with one of `prefixes` (the pixel variant's
+    proprio dims); every prefix must match a part."""
+    unknown = [p for p in prefixes if not any(n.startswith(p) for n in names)]
+    if unknown:
+        raise ValueError(f"proprio_names {unknown} match none of observation.state's names {names}")
+    return torch.tensor([i for i, n in enumerate(names) if any(n.startswith(p) for p in prefixes)], dtype=torch.long)
