@@ -52,7 +52,7 @@ def pixel_fitted(image_root):
     torch.manual_seed(0)
     meta = LeRobotDatasetMetadata("test/img", root=image_root)
     policy = make_policy(MPCConfig(**SMALL), ds_meta=meta)
-    pre, _ = make_pre_post_processors(policy.config, dataset_stats=meta.stats)
+    pre, post = make_pre_post_processors(policy.config, dataset_stats=meta.stats)
     cfg = policy.config
     windows = InMemoryWindows.from_lerobot("test/img", image_root, image_keys=[CAMERA], kappa_low=cfg.kappa_low,
                                            kappa_high=cfg.kappa_high, window_frames=cfg.window_frames, seed=0)
@@ -65,11 +65,11 @@ def pixel_fitted(image_root):
         opt.zero_grad()
         loss.backward()
         opt.step()
-    return policy, fixed, float(first.detach())
+    return policy, fixed, float(first.detach()), (pre, post)
 
 
 def test_pixel_model_learns_its_play_and_reports_held_out_metrics(pixel_fitted):
-    policy, batch, first = pixel_fitted
+    policy, batch, first, _ = pixel_fitted
     with torch.no_grad():
         loss, _ = policy.forward(batch)
     assert float(loss) < 0.7 * first, (float(loss), first)  # mostly the reconstruction, which must fall
@@ -80,7 +80,7 @@ def test_pixel_model_learns_its_play_and_reports_held_out_metrics(pixel_fitted):
 
 
 def test_pixel_planner_acts_inside_the_box_and_needs_the_goal_image(pixel_fitted):
-    policy, batch, _ = pixel_fitted
+    policy, batch, _, _ = pixel_fitted
     frames = batch[CAMERA]
     obs = {"observation.state": batch["observation.state"][:3, [0, -1]], CAMERA: frames[:3, [0, -1]],
            "observation.ee_pose": batch["observation.ee_pose"][:3, 0]}
@@ -110,3 +110,18 @@ def test_pixel_mpc_lerobot_train_then_lerobot_eval(image_root, tmp_path, bin_dir
     proc = subprocess.run(ev, capture_output=True, text=True, env=subprocess_env, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert json.loads((tmp_path / "eval" / "eval_info.json").read_text())["overall"]["n_episodes"] == 1
+
+
+def test_state_only_commands_refuse_a_pixel_mpc_by_name(pixel_fitted, tmp_path):
+    from lerobot_lfp.policies.mpc import fit_goal_classifiers, plan_prior, refit
+
+    policy, _, _, processors = pixel_fitted
+    policy.save_pretrained(tmp_path)
+    for processor in processors:
+        processor.save_pretrained(tmp_path)
+    with pytest.raises(ValueError, match="the refit loop collects states only; .* is a pixel mpc"):
+        refit.run_loop(str(tmp_path), str(tmp_path / "refit"), 1, ["open_drawer"], 1, 1, 1)
+    with pytest.raises(ValueError, match="goal classifiers score states; .* is a pixel mpc"):
+        fit_goal_classifiers.fit(str(tmp_path), str(tmp_path / "goals"))
+    with pytest.raises(ValueError, match="a plan prior plans on states; .* is a pixel mpc"):
+        plan_prior.attach(str(tmp_path), "/no/lmp", str(tmp_path / "prior"))

@@ -97,6 +97,8 @@ def fit(policy_path: str, output_dir: str, examples: int = 5, dataset_root: str 
     policy, cfg = loaded.policy, loaded.policy.config
     if cfg.type != "mpc":
         raise ValueError(f"goal classifiers are for mpc policies; {policy_path} is a {cfg.type!r} policy")
+    if cfg.pixels:
+        raise ValueError(f"goal classifiers score states; {policy_path} is a pixel mpc (image_keys={cfg.image_keys})")
     mean, std = normalizer_stats(loaded.preprocessor)
     norm = lambda x: torch.as_tensor((x - mean) / np.maximum(std, 1e-8))  # noqa: E731 - LeRobot's MEAN_STD
     tasks = list(TASKS)

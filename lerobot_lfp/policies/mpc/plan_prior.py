@@ -74,6 +74,8 @@ def attach(policy_path: str, prior_path: str, output_dir: str, samples: int | No
     cfg = loaded.policy.config
     if cfg.type != "mpc":
         raise ValueError(f"a plan prior is for mpc policies; {policy_path} is a {cfg.type!r} policy")
+    if cfg.pixels:
+        raise ValueError(f"a plan prior plans on states; {policy_path} is a pixel mpc (image_keys={cfg.image_keys})")
     prior = load_policy(prior_path, device="cpu")
     check_prior_config(prior.policy.config, cfg.state_dim, prior_path)
     scale, shift = state_map(normalizer_stats(loaded.preprocessor), normalizer_stats(prior.preprocessor))

@@ -116,6 +116,9 @@ def run_loop(policy_path: str, output_dir: str, rounds: int, tasks: list[str], c
     policy, cfg = loaded.policy, loaded.policy.config
     if cfg.type != "mpc":
         raise ValueError(f"the refit loop is for mpc policies; {policy_path} is a {cfg.type!r} policy")
+    if cfg.pixels:
+        raise ValueError(f"the refit loop collects states only; {policy_path} is a pixel mpc (image_keys="
+                         f"{cfg.image_keys})")
     play = play_windows(loaded.path, dataset_root, cfg.window_frames, seed)
     out = Path(output_dir)
     out.mkdir(parents=True, exist_ok=True)
