@@ -33,16 +33,19 @@ def _episode(spec):
     return frames["observation.state"], frames["action"]
 
 
-def simulate(kind: str, amount: int, seed: int, task: str = "") -> tuple[list[np.ndarray], list[np.ndarray]]:
-    """Play (amount = minutes, 3-minute sessions) or demos of one task (amount = demos); cached .npz."""
+def simulate(kind: str, amount: int, seed: int, task: str = "", noise: float = 0.0,
+             moving: float | None = None) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Play (amount = minutes, 3-minute sessions; `noise`: collect.ExecutionNoise's std) or demos of one task
+    (amount = demos); cached .npz."""
     from lerobot_lfp.data.collect import demo_specs, play_specs
 
-    path = DATA_DIR / f"{kind}_{task or 'all'}_{amount}_{seed}.npz"
+    tag = (f"_noise{noise:g}" if noise else "") + (f"_moving{moving:g}" if noise and moving is not None else "")
+    path = DATA_DIR / f"{kind}_{task or 'all'}_{amount}_{seed}{tag}.npz"
     if path.exists():
         d = np.load(path, allow_pickle=True)
         return ([np.asarray(s, dtype=np.float32) for s in d["states"]],
                 [np.asarray(x, dtype=np.float32) for x in d["actions"]])
-    specs = (play_specs(amount, seed, 3.0, (), 128) if kind == "play"
+    specs = (play_specs(amount, seed, 3.0, (), 128, noise=noise, noise_moving=moving) if kind == "play"
              else demo_specs([task], amount, seed, (), 128))
     with mp.get_context("fork").Pool(2) as pool:
         out = pool.map(_episode, specs)
@@ -167,6 +170,10 @@ def main() -> None:
     p.add_argument("--task", default="grasp_lift", help="bc: the task whose demos it learns")
     p.add_argument("--demos", type=int, default=100)
     p.add_argument("--play-minutes", type=int, default=60)
+    p.add_argument("--play-noise", type=float, default=0.0,
+                   help="play collected with this execution noise (m, lerobot_lfp.data.collect.ExecutionNoise)")
+    p.add_argument("--play-noise-moving", type=float, default=None,
+                   help="the noise only while the command moves at least this fast (m/frame; ExecutionNoise)")
     p.add_argument("--tasks", default=None, help="tasks to validate on: 'all' or comma-separated (default: --task)")
     p.add_argument("--cases", type=int, default=20, help="validation cases per task")
     p.add_argument("--steps", type=int, default=2000)
@@ -200,7 +207,8 @@ def main() -> None:
     t0 = time.time()
     episode_tasks = None
     if on_play:
-        states, actions = simulate("play", a.play_minutes, data_seed)
+        states, actions = simulate("play", a.play_minutes, data_seed, noise=a.play_noise,
+                                   moving=a.play_noise_moving)
     elif a.policy == "mtbc":  # the demos of every task, each episode labelled with its task
         states, actions, episode_tasks = [], [], []
         for task in TASKS:
@@ -238,7 +246,9 @@ def main() -> None:
         print(f"  variant {v}: average {100 * variants[v]['average']:.1f}%", flush=True)
     curve[a.steps] = success["average"]
     row = {"name": a.name, "policy": a.policy, "set": overrides, "steps": a.steps, "batch_size": a.batch_size,
-           "data": (f"play {a.play_minutes} min" if on_play else f"{a.demos} demos of "
+           "data": (f"play {a.play_minutes} min" + (f", execution noise {a.play_noise:g} m" if a.play_noise else "")
+                    + (f" while moving >= {a.play_noise_moving:g} m/frame" if a.play_noise_moving else "")
+                    if on_play else f"{a.demos} demos of "
                     + ("each task" if episode_tasks else a.task)), "seed": a.seed, "data_seed": data_seed,
            "eval_seed": eval_seed,
            "cases": a.cases, "val_success": success, "variants": variants, "curve": curve,

@@ -28,6 +28,9 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--minutes", type=float, required=True, help="total minutes of play to record")
     play.add_argument("--episode-minutes", type=float, default=3.0, help="length of one play session")
     play.add_argument("--seed", type=int, default=0)
+    play.add_argument("--noise", type=float, default=0.0,
+                      help="std (m) of a slow offset added to the executed hand position; the operator's commands "
+                           "stay the recorded actions (collect.ExecutionNoise; 0: none)")
     play.add_argument("--root", type=Path, required=True)
     play.add_argument("--repo-id", default="local/lfp_play")
     _camera_args(play)
@@ -195,7 +198,7 @@ def _collect(args: argparse.Namespace) -> dict:
         specs = c.demo_specs(parse_tasks(args.tasks), args.per_task, args.seed, cameras, args.image_size)
     else:
         specs = c.play_specs(args.minutes, args.seed, args.episode_minutes, cameras, args.image_size,
-                             kind=args.kind)
+                             kind=args.kind, noise=getattr(args, "noise", 0.0))
     card = {"kind": args.kind, "seed": args.seed, "command": "lerobot-lfp " + " ".join(sys.argv[1:]),
             "description": {"play": "Unlabelled, unsegmented play on the lerobot_lfp desk.",
                             "demos": "Expert demonstrations of the 18 playground tasks.",

@@ -179,3 +179,31 @@ def test_killed_collection_keeps_completed_episodes_and_resumes(tmp_path, bin_di
     assert a.meta.total_episodes == b.meta.total_episodes == 6
     for key in ("observation.state", "action"):
         np.testing.assert_array_equal(np.asarray(a.hf_dataset[key]), np.asarray(b.hf_dataset[key]))
+
+
+def test_execution_noise_drifts_slowly_at_its_std_and_play_records_the_operator_commands():
+    from lerobot_lfp.data.collect import ExecutionNoise, make_episode, play_specs
+
+    noise = ExecutionNoise(0.02, np.random.default_rng(0))
+    offsets = np.array([noise.perturb(np.zeros(8))[:3] for _ in range(30_000)])
+    assert 0.015 < offsets[1000:].std() < 0.025  # the stationary std it was given
+    step = np.abs(np.diff(offsets, axis=0)).mean()
+    assert step < 0.5 * offsets.std()  # a drift (white noise of this std would step ~1.1x it per frame)
+    gated = ExecutionNoise(0.02, np.random.default_rng(0), moving=0.003)
+    still = [gated.perturb(np.zeros(8))[:3] for _ in range(50)]  # a settling operator: executed as commanded
+    assert np.abs(still).max() == 0.0
+    path = np.zeros((100, 8))
+    path[:, 0] = 0.01 * np.arange(100)  # 1 cm a frame: in transit, the offset fades in
+    moved = np.array([gated.perturb(a)[:3] - a[:3] for a in path])
+    assert np.abs(moved[-50:]).max() > 0.005 and gated.gain > 0.99
+    clean, noisy = (make_episode(play_specs(0.2, 5, 0.2, (), 32, noise=n)[0])[1] for n in (0.0, 0.02))
+
+    def lag(ep):  # how far each recorded command is from where the hand got next
+        return np.linalg.norm(ep["action"][:-1, :3] - ep["observation.state"][1:, :3], axis=1).mean()
+
+    assert lag(noisy) > 1.5 * lag(clean)  # the robot executed command + offset; the command is what was recorded
+    assert np.isin(noisy["action"][:, 7], [0.0, 1.0]).all()  # the gripper is never perturbed
+    with pytest.raises(ValueError, match="--noise must be >= 0 and is for play only; got 0.01 for 'random'"):
+        play_specs(1, 0, 1, (), 32, kind="random", noise=0.01)
+    with pytest.raises(ValueError, match="got -0.1"):
+        play_specs(1, 0, 1, (), 32, noise=-0.1)

@@ -32,6 +32,8 @@ class EpisodeSpec:
     attempts: int = 10  # demo: scenes tried (fresh seeds) before the expert counts as failed
     cameras: tuple[str, ...] = ()
     image_size: int = 128
+    noise: float = 0.0  # play: std (m) of the slow offset added to the executed hand position (ExecutionNoise)
+    noise_moving: float | None = None  # play: ExecutionNoise's `moving` (the offset only while the command moves)
 
 
 def dataset_features(cameras: tuple[str, ...], image_size: int) -> dict:
@@ -68,13 +70,14 @@ class _Recorder:
         self.actions: list[np.ndarray] = []
         self.images: dict[str, list[np.ndarray]] = {c: [] for c in spec.cameras}
 
-    def step(self, action: np.ndarray) -> None:
+    def step(self, action: np.ndarray, executed: np.ndarray | None = None) -> None:
+        """Record `action` for the current observation and step the robot with `executed` (default: the same)."""
         self.states.append(self.scene.observation_state())
         for cam in self.cameras:
             self.renderer.update_scene(self.scene.data, cam)
             self.images[cam].append(self.renderer.render().copy())
         self.actions.append(np.asarray(action, dtype=np.float32))
-        self.controller.step(action)
+        self.controller.step(action if executed is None else executed)
 
     def episode(self) -> dict[str, np.ndarray]:
         out = {"observation.state": np.stack(self.states), "action": np.stack(self.actions)}
@@ -97,8 +100,11 @@ def make_episode(spec: EpisodeSpec) -> tuple[EpisodeSpec, dict[str, np.ndarray] 
         apply_scene(rec.scene, rec.controller, sample_scene(rng), rng)
         rec.controller.reset()
         actions = PlayAgent(rec.scene, rec.controller, rng).actions()
+        noise = (ExecutionNoise(spec.noise, np.random.default_rng([spec.seed, 1]), moving=spec.noise_moving)
+                 if spec.noise > 0 else None)
         for _ in range(spec.frames):
-            rec.step(next(actions))
+            action = next(actions)
+            rec.step(action, None if noise is None else noise.perturb(action))
         return spec, rec.episode(), PLAY_TASK
     if spec.kind == "random":
         apply_scene(rec.scene, rec.controller, sample_scene(rng), rng)
@@ -109,6 +115,37 @@ def make_episode(spec: EpisodeSpec) -> tuple[EpisodeSpec, dict[str, np.ndarray] 
     if spec.kind == "demo":
         return spec, _demo(rec, spec, rng), spec.task
     raise ValueError(f"unknown episode kind {spec.kind!r}; expected 'play', 'demo' or 'random'")
+
+
+class ExecutionNoise:
+    """A slowly drifting offset on the executed hand position (an Ornstein-Uhlenbeck process, stationary std `std`
+    metres, time constant `tau` seconds): the operator's commands are recorded as the actions, the robot executes them
+    plus the offset, so play visits states just off the operator's paths and labels each with the operator's command
+    from there (noise injected into the supervisor's execution, as in DART, Laskey et al. 2017). Scripted play is
+    otherwise too clean: its paths are straight lines that a policy's small errors leave at once.
+
+    `moving` (m per frame, optional): the offset only applies while the commanded hand moves at least this fast,
+    fading in and out over a few frames, so the operator's grasps, presses and pulls, which settle first, happen where
+    the operator meant them to."""
+
+    def __init__(self, std: float, rng: np.random.Generator, tau: float = 0.5, moving: float | None = None) -> None:
+        if std < 0 or tau <= 0 or (moving is not None and moving < 0):
+            raise ValueError(f"execution noise needs std >= 0, tau > 0 and moving >= 0; got std={std}, tau={tau}, "
+                             f"moving={moving}")
+        self.std, self.rng, self.decay, self.moving = std, rng, 1.0 / (tau * FPS), moving
+        self.offset = np.zeros(3)
+        self.gain = 0.0 if moving is not None else 1.0
+        self._last: np.ndarray | None = None
+
+    def perturb(self, action: np.ndarray) -> np.ndarray:
+        self.offset += -self.decay * self.offset + self.std * np.sqrt(2 * self.decay) * self.rng.standard_normal(3)
+        if self.moving is not None:
+            speed = 0.0 if self._last is None else float(np.linalg.norm(action[:3] - self._last))
+            self.gain += 0.2 * (float(speed >= self.moving) - self.gain)
+            self._last = np.array(action[:3], dtype=np.float64)
+        out = np.array(action, dtype=np.float32, copy=True)
+        out[:3] += (self.gain * self.offset).astype(np.float32)
+        return out
 
 
 def _demo(rec: _Recorder, spec: EpisodeSpec, rng: np.random.Generator) -> dict[str, np.ndarray] | None:
@@ -150,10 +187,13 @@ def random_actions(scene, rng: np.random.Generator, frames: int):
 
 # ----- collection ----------------------------------------------------------------------------------
 def play_specs(
-    minutes: float, seed: int, episode_minutes: float, cameras: tuple[str, ...], image_size: int, kind: str = "play"
+    minutes: float, seed: int, episode_minutes: float, cameras: tuple[str, ...], image_size: int, kind: str = "play",
+    noise: float = 0.0, noise_moving: float | None = None,
 ) -> list[EpisodeSpec]:
     if minutes <= 0:
         raise ValueError(f"--minutes must be > 0, got {minutes}")
+    if noise < 0 or (noise > 0 and kind != "play"):
+        raise ValueError(f"--noise must be >= 0 and is for play only; got {noise} for {kind!r}")
     if episode_minutes <= 0:
         raise ValueError(f"--episode-minutes must be > 0, got {episode_minutes}")
     total = int(round(minutes * 60 * FPS))
@@ -161,7 +201,8 @@ def play_specs(
     n = math.ceil(total / per)
     return [
         EpisodeSpec(
-            kind, i, seed * 100_003 + i, frames=min(per, total - i * per), cameras=cameras, image_size=image_size
+            kind, i, seed * 100_003 + i, frames=min(per, total - i * per), cameras=cameras, image_size=image_size,
+            noise=noise, noise_moving=noise_moving,
         )
         for i in range(n)
     ]
