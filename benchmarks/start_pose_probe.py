@@ -3,7 +3,7 @@ only the arm moved (hand lowered to `--low-z` above the desk over its own start,
 usual start height with the gripper closed). Objects, goal and oracle are untouched.
 
 Why: in chains of five goals the second subtask starts wherever the first left the hand, often low, while every
-single-task case starts with the hand about 0.26 m up (results/state/NOTES.md, fifth session). Usage:
+single-task case starts with the hand about 0.26 m up (results/state_fourth_session/NOTES.md, fifth session). Usage:
 
     .venv/bin/python benchmarks/start_pose_probe.py \
         outputs/reproduce/state/train/gcbc/checkpoints/006000/pretrained_model --task push_red_button --cases 20
