@@ -20,7 +20,7 @@ import torch
 from lerobot.utils.random_utils import set_seed
 
 from lerobot_lfp.envs.scene import STATE_INDEX, STATE_NAMES
-from lerobot_lfp.evaluation.runner import load_policy, policy_action, task_rollout_env
+from lerobot_lfp.evaluation.runner import load_policy, rollout_success, task_rollout_env
 
 EE_Z = STATE_INDEX["ee_z"]
 
@@ -38,12 +38,7 @@ def success(loaded, task: str, cases: int, split: str, blank: list[int], dz: flo
             env._goal_state[blank] = obs["agent_pos"][0][blank]  # the goal the policy sees each step from now on
             env._goal_state[EE_Z] += dz
             obs["robot_state"]["goal_state"][0] = env._goal_state
-        for _ in range(cfg.episode_length):
-            action = policy_action(loaded, venv, obs, env_pre, env_post)
-            obs, reward, terminated, truncated, _ = venv.step(action)
-            if terminated[0] or truncated[0]:
-                wins += bool(reward[0] > 0)
-                break
+        wins += rollout_success(loaded, venv, obs, env_pre, env_post, cfg.episode_length)
     venv.close()
     return wins
 

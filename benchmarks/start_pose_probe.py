@@ -20,7 +20,7 @@ from lerobot.utils.random_utils import set_seed
 
 from lerobot_lfp.envs.scene import top_down_quat
 from lerobot_lfp.envs.tasks import snapshot
-from lerobot_lfp.evaluation.runner import load_policy, policy_action, task_rollout_env
+from lerobot_lfp.evaluation.runner import load_policy, rollout_success, task_rollout_env
 
 
 def move_arm(env, z: float | None, width: float) -> None:
@@ -73,12 +73,7 @@ def main() -> None:
                 o = env._observation()
                 goal = o["robot_state"]["goal_state"][None]
                 obs = {"agent_pos": o["agent_pos"][None], "robot_state": {"goal_state": goal}}
-            for _ in range(cfg.episode_length):
-                action = policy_action(loaded, venv, obs, env_pre, env_post)
-                obs, reward, terminated, truncated, _ = venv.step(action)
-                if terminated[0] or truncated[0]:
-                    wins += bool(reward[0] > 0)
-                    break
+            wins += rollout_success(loaded, venv, obs, env_pre, env_post, cfg.episode_length)
         print(f"| {name} | {wins}/{args.cases} |", flush=True)
 
 

@@ -173,6 +173,16 @@ def policy_action(loaded: LoadedPolicy, venv, observation: dict, env_pre, env_po
     return env_post({"action": loaded.postprocessor(action)})["action"].cpu().numpy()
 
 
+def rollout_success(loaded: LoadedPolicy, venv, obs: dict, env_pre, env_post, steps: int) -> bool:
+    """Step a one-env vector env from `obs` with the policy (`policy_action`) until the episode ends or `steps`
+    run out; whether it ended in success. For probes that edit the start or the goal by hand first."""
+    for _ in range(steps):
+        obs, reward, terminated, truncated, _ = venv.step(policy_action(loaded, venv, obs, env_pre, env_post))
+        if terminated[0] or truncated[0]:
+            return bool(reward[0] > 0)
+    return False
+
+
 def check_env_matches_policy(policy_cfg, env_cfg) -> None:
     """Clear errors before any rollout when the env's cameras are not the ones the policy was trained with."""
     cameras, size = policy_cameras(policy_cfg)
