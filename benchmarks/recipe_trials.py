@@ -34,18 +34,20 @@ def _episode(spec):
 
 
 def simulate(kind: str, amount: int, seed: int, task: str = "", noise: float = 0.0,
-             moving: float | None = None) -> tuple[list[np.ndarray], list[np.ndarray]]:
+             moving: float | None = None, clear: float | None = None) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Play (amount = minutes, 3-minute sessions; `noise`: collect.ExecutionNoise's std) or demos of one task
     (amount = demos); cached .npz."""
     from lerobot_lfp.data.collect import demo_specs, play_specs
 
-    tag = (f"_noise{noise:g}" if noise else "") + (f"_moving{moving:g}" if noise and moving is not None else "")
+    tag = ((f"_noise{noise:g}" if noise else "") + (f"_moving{moving:g}" if noise and moving is not None else "")
+           + (f"_clear{clear:g}" if noise and clear is not None else ""))
     path = DATA_DIR / f"{kind}_{task or 'all'}_{amount}_{seed}{tag}.npz"
     if path.exists():
         d = np.load(path, allow_pickle=True)
         return ([np.asarray(s, dtype=np.float32) for s in d["states"]],
                 [np.asarray(x, dtype=np.float32) for x in d["actions"]])
-    specs = (play_specs(amount, seed, 3.0, (), 128, noise=noise, noise_moving=moving) if kind == "play"
+    specs = (play_specs(amount, seed, 3.0, (), 128, noise=noise, noise_moving=moving,
+                         noise_clear=clear) if kind == "play"
              else demo_specs([task], amount, seed, (), 128))
     with mp.get_context("fork").Pool(2) as pool:
         out = pool.map(_episode, specs)
@@ -174,6 +176,11 @@ def main() -> None:
                    help="play collected with this execution noise (m, lerobot_lfp.data.collect.ExecutionNoise)")
     p.add_argument("--play-noise-moving", type=float, default=None,
                    help="the noise only while the command moves at least this fast (m/frame; ExecutionNoise)")
+    p.add_argument("--play-noise-clear", type=float, default=None,
+                   help="the noise fades within 2x this distance (m) of the block and the handles (ExecutionNoise)")
+    p.add_argument("--play-from-demos", action="store_true",
+                   help="gcbc / lmp: learn from the expert demos of all 18 tasks (--demos each) as unlabelled episodes "
+                        "instead of play: tells what the play data costs against the goal conditioning itself")
     p.add_argument("--tasks", default=None, help="tasks to validate on: 'all' or comma-separated (default: --task)")
     p.add_argument("--cases", type=int, default=20, help="validation cases per task")
     p.add_argument("--steps", type=int, default=2000)
@@ -189,6 +196,8 @@ def main() -> None:
                         "'{\"rnn_context\": 32}' (each a dict of config fields)")
     p.add_argument("--val-at", nargs="*", type=int, default=[],
                    help="also validate at these optimizer steps (a learning curve from one run)")
+    p.add_argument("--save", type=Path, default=None,
+                   help="also save the trained policy and its processors here (a checkpoint lerobot-lfp eval loads)")
     p.add_argument("--name", default="")
     p.add_argument("--log", default="outputs/recipe/trials.jsonl")
     a = p.parse_args()
@@ -206,9 +215,14 @@ def main() -> None:
     eval_seed = a.seed if a.eval_seed is None else a.eval_seed
     t0 = time.time()
     episode_tasks = None
-    if on_play:
+    if on_play and a.play_from_demos:
+        states, actions = [], []
+        for task in TASKS:
+            s_t, a_t = simulate("demo", a.demos, data_seed, task)
+            states, actions = states + s_t, actions + a_t
+    elif on_play:
         states, actions = simulate("play", a.play_minutes, data_seed, noise=a.play_noise,
-                                   moving=a.play_noise_moving)
+                                   moving=a.play_noise_moving, clear=a.play_noise_clear)
     elif a.policy == "mtbc":  # the demos of every task, each episode labelled with its task
         states, actions, episode_tasks = [], [], []
         for task in TASKS:
@@ -232,6 +246,10 @@ def main() -> None:
     history = train(policy, pre, windows, a.steps, a.batch_size, a.seed,
                     callbacks={s: validate_at(s) for s in a.val_at})
     train_s = time.time() - t1
+    if a.save is not None:
+        policy.save_pretrained(a.save)
+        pre.save_pretrained(a.save)
+        post.save_pretrained(a.save)
     t2 = time.time()
     success = validate(policy, pre, post, tasks, a.cases, eval_seed)
     variants = {}
@@ -246,8 +264,10 @@ def main() -> None:
         print(f"  variant {v}: average {100 * variants[v]['average']:.1f}%", flush=True)
     curve[a.steps] = success["average"]
     row = {"name": a.name, "policy": a.policy, "set": overrides, "steps": a.steps, "batch_size": a.batch_size,
-           "data": (f"play {a.play_minutes} min" + (f", execution noise {a.play_noise:g} m" if a.play_noise else "")
+           "data": (f"{a.demos} demos of each task, unlabelled" if on_play and a.play_from_demos else
+                    f"play {a.play_minutes} min" + (f", execution noise {a.play_noise:g} m" if a.play_noise else "")
                     + (f" while moving >= {a.play_noise_moving:g} m/frame" if a.play_noise_moving else "")
+                    + (f", clear of contacts {a.play_noise_clear:g} m" if a.play_noise_clear else "")
                     if on_play else f"{a.demos} demos of "
                     + ("each task" if episode_tasks else a.task)), "seed": a.seed, "data_seed": data_seed,
            "eval_seed": eval_seed,

@@ -31,6 +31,10 @@ def build_parser() -> argparse.ArgumentParser:
     play.add_argument("--noise", type=float, default=0.0,
                       help="std (m) of a slow offset added to the executed hand position; the operator's commands "
                            "stay the recorded actions (collect.ExecutionNoise; 0: none)")
+    play.add_argument("--noise-moving", type=float, default=None,
+                      help="the offset only while the command moves at least this fast (m per frame)")
+    play.add_argument("--noise-clear", type=float, default=None,
+                      help="the offset fades within 2x this distance (m) of the block and the handles, gone within it")
     play.add_argument("--root", type=Path, required=True)
     play.add_argument("--repo-id", default="local/lfp_play")
     _camera_args(play)
@@ -198,7 +202,9 @@ def _collect(args: argparse.Namespace) -> dict:
         specs = c.demo_specs(parse_tasks(args.tasks), args.per_task, args.seed, cameras, args.image_size)
     else:
         specs = c.play_specs(args.minutes, args.seed, args.episode_minutes, cameras, args.image_size,
-                             kind=args.kind, noise=getattr(args, "noise", 0.0))
+                             kind=args.kind, noise=getattr(args, "noise", 0.0),
+                             noise_moving=getattr(args, "noise_moving", None),
+                             noise_clear=getattr(args, "noise_clear", None))
     card = {"kind": args.kind, "seed": args.seed, "command": "lerobot-lfp " + " ".join(sys.argv[1:]),
             "description": {"play": "Unlabelled, unsegmented play on the lerobot_lfp desk.",
                             "demos": "Expert demonstrations of the 18 playground tasks.",

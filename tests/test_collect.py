@@ -207,3 +207,29 @@ def test_execution_noise_drifts_slowly_at_its_std_and_play_records_the_operator_
         play_specs(1, 0, 1, (), 32, kind="random", noise=0.01)
     with pytest.raises(ValueError, match="got -0.1"):
         play_specs(1, 0, 1, (), 32, noise=-0.1)
+
+
+def test_execution_noise_fades_near_the_contact_points_and_play_uses_the_scene_s():
+    from lerobot_lfp.data.collect import ExecutionNoise, contact_points, make_episode, play_specs
+    from lerobot_lfp.envs.scene import Scene
+
+    noise = ExecutionNoise(0.02, np.random.default_rng(0), clear=0.05)
+    contacts = np.array([[0.0, 0.0, 0.0], [1.0, 1.0, 1.0]])
+    far = np.array([noise.perturb(np.array([0.5, 0, 0, 1, 0, 0, 0, 0]), contacts)[:3] for _ in range(400)])
+    assert np.abs(far - [0.5, 0, 0]).max() > 0.01  # 50 cm from both points: the full offset
+    near = np.array([noise.perturb(np.array([0.04, 0, 0, 1, 0, 0, 0, 0]), contacts)[:3] for _ in range(50)])
+    np.testing.assert_array_equal(near, np.tile([0.04, 0, 0], (50, 1)).astype(np.float32))  # within `clear`: none
+    half = noise.perturb(np.array([0.075, 0, 0, 1, 0, 0, 0, 0]), contacts)[:3] - [0.075, 0, 0]
+    np.testing.assert_allclose(half, 0.5 * noise.offset, atol=1e-6)  # halfway through the fade: half the offset
+    with pytest.raises(ValueError, match="needs the contact points"):
+        noise.perturb(np.zeros(8))
+    with pytest.raises(ValueError, match="clear=0"):
+        ExecutionNoise(0.02, np.random.default_rng(0), clear=0)
+    scene = Scene()
+    points = contact_points(scene)
+    assert points.shape == (3, 3)
+    np.testing.assert_allclose(points[0], scene.block_pos)
+    spec = play_specs(0.2, 5, 0.2, (), 32, noise=0.02, noise_clear=0.05)[0]
+    assert spec.noise_clear == 0.05
+    ep = make_episode(spec)[1]
+    assert ep["action"].shape[0] == spec.frames

@@ -558,3 +558,51 @@ def test_standardised_goal_difference_is_divided_by_its_fitted_rms(play_root, tm
     loaded = type(policy).from_pretrained(tmp_path)
     torch.testing.assert_close(loaded.difference_scale, policy.difference_scale)
     torch.testing.assert_close(loaded.predict_action_chunk(pre(obs)), chunk)
+
+
+@pytest.mark.parametrize("kind", ["gcbc", "lmp"])
+def test_goal_ignore_hides_the_named_parts_of_the_goal_in_training_and_at_run_time(kind, play_root, tmp_path):
+    """goal_ignore: the hidden parts of the goal (the hand here) change neither the training loss nor the run-time
+    action; the parts it passes (the block) still do; unknown names and goal-less types are refused."""
+    from lerobot_lfp.envs.scene import STATE_INDEX
+
+    torch.manual_seed(0)
+    policy, ds = _policy(kind, play_root, "t/play", policy_network="mlp", kappa_high=32, loss_steps=1,
+                         loss_step_position="start", goal_state_difference=True,
+                         goal_ignore=["ee_", "gripper_width", "joint"])
+    policy.eval()
+    batch = _normalized(policy, ds, _windows(ds, policy.config, 4))
+    kappa = torch.tensor([17, 20, 26, 32])
+    batch["action_is_pad"] = torch.arange(33)[None, :] >= kappa[:, None]
+    hand = [STATE_INDEX[n] for n in ("ee_x", "ee_z", "gripper_width", "joint3_pos")]
+    block = STATE_INDEX["block_x"]
+
+    def loss_with_goal_changed(index):
+        b = {k: v.clone() if isinstance(v, torch.Tensor) else v for k, v in batch.items()}
+        b["observation.state"][torch.arange(4), kappa - 1, index] += 2.0
+        return policy.window_outputs(b, plan="proposal")["action_loss"]  # (the recognition sees the whole window)
+
+    base = policy.window_outputs(batch, plan="proposal")["action_loss"]
+    torch.testing.assert_close(loss_with_goal_changed(hand), base)
+    assert not torch.allclose(loss_with_goal_changed(block), base)
+    pre, _ = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
+    goal = ds[40]["observation.state"][None].clone()
+
+    def chunk_for(g):
+        policy.reset()
+        obs = {"observation.state": ds[5]["observation.state"][None], "task": ["play"],
+               "observation.robot_state": {"goal_state": g}}
+        torch.manual_seed(1)
+        return policy.predict_action_chunk(pre(obs))
+
+    moved_hand, moved_block = goal.clone(), goal.clone()
+    moved_hand[0, hand] += 0.1
+    moved_block[0, block] += 0.1
+    torch.testing.assert_close(chunk_for(moved_hand), chunk_for(goal))
+    assert not torch.allclose(chunk_for(moved_block), chunk_for(goal))
+    policy.save_pretrained(tmp_path)
+    assert type(policy).from_pretrained(tmp_path).config.goal_ignore == ["ee_", "gripper_width", "joint"]
+    with pytest.raises(ValueError, match=r"goal_ignore \['wrist_'\] match none"):
+        _policy(kind, play_root, "t/play", goal_ignore=["wrist_"])
+    with pytest.raises(ValueError, match="hides parts of the goal, which mtbc has not"):
+        _policy("mtbc", play_root, "t/play", goal_ignore=["ee_"])

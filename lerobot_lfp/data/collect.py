@@ -34,6 +34,7 @@ class EpisodeSpec:
     image_size: int = 128
     noise: float = 0.0  # play: std (m) of the slow offset added to the executed hand position (ExecutionNoise)
     noise_moving: float | None = None  # play: ExecutionNoise's `moving` (the offset only while the command moves)
+    noise_clear: float | None = None  # play: ExecutionNoise's `clear` (the offset fades near the block and handles)
 
 
 def dataset_features(cameras: tuple[str, ...], image_size: int) -> dict:
@@ -100,11 +101,14 @@ def make_episode(spec: EpisodeSpec) -> tuple[EpisodeSpec, dict[str, np.ndarray] 
         apply_scene(rec.scene, rec.controller, sample_scene(rng), rng)
         rec.controller.reset()
         actions = PlayAgent(rec.scene, rec.controller, rng).actions()
-        noise = (ExecutionNoise(spec.noise, np.random.default_rng([spec.seed, 1]), moving=spec.noise_moving)
-                 if spec.noise > 0 else None)
+        noise = (ExecutionNoise(spec.noise, np.random.default_rng([spec.seed, 1]), moving=spec.noise_moving,
+                                clear=spec.noise_clear) if spec.noise > 0 else None)
         for _ in range(spec.frames):
             action = next(actions)
-            rec.step(action, None if noise is None else noise.perturb(action))
+            if noise is None:
+                rec.step(action)
+            else:
+                rec.step(action, noise.perturb(action, contact_points(rec.scene) if noise.clear else None))
         return spec, rec.episode(), PLAY_TASK
     if spec.kind == "random":
         apply_scene(rec.scene, rec.controller, sample_scene(rng), rng)
@@ -126,26 +130,43 @@ class ExecutionNoise:
 
     `moving` (m per frame, optional): the offset only applies while the commanded hand moves at least this fast,
     fading in and out over a few frames, so the operator's grasps, presses and pulls, which settle first, happen where
-    the operator meant them to."""
+    the operator meant them to.
 
-    def __init__(self, std: float, rng: np.random.Generator, tau: float = 0.5, moving: float | None = None) -> None:
-        if std < 0 or tau <= 0 or (moving is not None and moving < 0):
-            raise ValueError(f"execution noise needs std >= 0, tau > 0 and moving >= 0; got std={std}, tau={tau}, "
-                             f"moving={moving}")
-        self.std, self.rng, self.decay, self.moving = std, rng, 1.0 / (tau * FPS), moving
+    `clear` (m, optional): the offset fades out linearly as the command comes within 2 x `clear` of a contact point
+    (`perturb`'s `contacts`: the block and the two handles, `contact_points`) and is gone within `clear`, so the
+    open-loop operator's grasps and pulls land where it aimed while its approaches (and the buttons) stay noisy."""
+
+    def __init__(self, std: float, rng: np.random.Generator, tau: float = 0.5, moving: float | None = None,
+                 clear: float | None = None) -> None:
+        if std < 0 or tau <= 0 or (moving is not None and moving < 0) or (clear is not None and clear <= 0):
+            raise ValueError(f"execution noise needs std >= 0, tau > 0, moving >= 0 and clear > 0; got std={std}, "
+                             f"tau={tau}, moving={moving}, clear={clear}")
+        self.std, self.rng, self.decay, self.moving, self.clear = std, rng, 1.0 / (tau * FPS), moving, clear
         self.offset = np.zeros(3)
         self.gain = 0.0 if moving is not None else 1.0
         self._last: np.ndarray | None = None
 
-    def perturb(self, action: np.ndarray) -> np.ndarray:
+    def perturb(self, action: np.ndarray, contacts: np.ndarray | None = None) -> np.ndarray:
+        """The executed action: `action` with the offset on its position (`contacts`: (k, 3) points, for `clear`)."""
         self.offset += -self.decay * self.offset + self.std * np.sqrt(2 * self.decay) * self.rng.standard_normal(3)
         if self.moving is not None:
             speed = 0.0 if self._last is None else float(np.linalg.norm(action[:3] - self._last))
             self.gain += 0.2 * (float(speed >= self.moving) - self.gain)
             self._last = np.array(action[:3], dtype=np.float64)
+        gain = self.gain
+        if self.clear is not None:
+            if contacts is None:
+                raise ValueError("ExecutionNoise with `clear` needs the contact points in perturb(action, contacts)")
+            near = float(np.min(np.linalg.norm(np.asarray(contacts) - action[:3], axis=-1)))
+            gain *= float(np.clip(near / self.clear - 1.0, 0.0, 1.0))
         out = np.array(action, dtype=np.float32, copy=True)
-        out[:3] += (self.gain * self.offset).astype(np.float32)
+        out[:3] += (gain * self.offset).astype(np.float32)
         return out
+
+
+def contact_points(scene) -> np.ndarray:
+    """Where the operator's precise contacts are (ExecutionNoise's `clear`): the block and the two handles."""
+    return np.stack([scene.block_pos, scene.geom_pos(scene.door_handle_geom), scene.geom_pos(scene.drawer_handle_geom)])
 
 
 def _demo(rec: _Recorder, spec: EpisodeSpec, rng: np.random.Generator) -> dict[str, np.ndarray] | None:
@@ -188,7 +209,7 @@ def random_actions(scene, rng: np.random.Generator, frames: int):
 # ----- collection ----------------------------------------------------------------------------------
 def play_specs(
     minutes: float, seed: int, episode_minutes: float, cameras: tuple[str, ...], image_size: int, kind: str = "play",
-    noise: float = 0.0, noise_moving: float | None = None,
+    noise: float = 0.0, noise_moving: float | None = None, noise_clear: float | None = None,
 ) -> list[EpisodeSpec]:
     if minutes <= 0:
         raise ValueError(f"--minutes must be > 0, got {minutes}")
@@ -202,7 +223,7 @@ def play_specs(
     return [
         EpisodeSpec(
             kind, i, seed * 100_003 + i, frames=min(per, total - i * per), cameras=cameras, image_size=image_size,
-            noise=noise, noise_moving=noise_moving,
+            noise=noise, noise_moving=noise_moving, noise_clear=noise_clear,
         )
         for i in range(n)
     ]

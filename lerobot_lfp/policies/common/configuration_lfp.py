@@ -113,6 +113,10 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     # short stretch of play changes (a few centimetres of the block, a door's travel) is then an input of unit
     # size (the plain reference MLP standardises its goal - state input over goals 16-32 steps ahead the same way).
     standardise_goal_difference: bool = False
+    # Goal-conditioned types: parts of observation.state the goal does not pass to the policy (name prefixes, e.g.
+    # ["ee_", "gripper_width", "joint"]: the hand). Their normalised goal values and goal - state differences are
+    # zeroed, so the policy reads the task from what the goal changes on the desk, not from where the hand ended.
+    goal_ignore: list[str] = field(default_factory=list)
     # The policy network: "rnn" (the paper's GRU over the window) or "mlp" (each step from its own inputs:
     # observation features, goal, plan; no memory), whose hidden widths are `policy_mlp_dims`.
     policy_network: str = "rnn"

@@ -39,6 +39,7 @@ from lerobot_lfp.policies.common.logistic_mixture import (
     sample,
 )
 from lerobot_lfp.policies.common.processor_lfp import EE_POSE
+from lerobot_lfp.policies.common.state_names import state_name_index, state_names
 from lerobot_lfp.policies.common.task_index import task_indices
 
 
@@ -281,6 +282,14 @@ class LfpPolicy(PreTrainedPolicy):
             self.register_buffer("velocity_scale", torch.zeros(self.net.velocity_width))
         if self.net.use_difference and config.standardise_goal_difference:  # set by the first training batch
             self.register_buffer("difference_scale", torch.zeros(config.state_dim))
+        keep = None  # goal_keep, (D,): 1 where the goal passes its value, 0 where goal_ignore hides it
+        if config.goal_ignore:
+            if not (self.use_goal or self.use_plan):
+                raise ValueError(f"goal_ignore={config.goal_ignore} hides parts of the goal, which {self.name} has not")
+            hidden = state_name_index(state_names(config, dataset_meta), config.goal_ignore, "goal_ignore")
+            keep = torch.ones(config.state_dim)
+            keep[hidden] = 0.0
+        self.register_buffer("goal_keep", keep, persistent=False)
         self.standard_targets = config.relative_targets == "standard"
         if self.standard_targets:  # each dimension's RMS next-action offset, set by the first training batch
             self.register_buffer("target_scale", torch.zeros(self.net.codec.continuous_dim))
@@ -347,15 +356,17 @@ class LfpPolicy(PreTrainedPolicy):
         steps = loss_steps(mask, cfg.loss_steps, cfg.loss_step_position) if drawn else None  # (B, n), or every step
         images = self._images(batch)
         stride = getattr(cfg, "recognition_stride", 1)
+        goal_state = self._seen_goal(gather_frame(state, kappa - 1))
         if steps is None:
             step_state = state
             features = self.net.encode(state, images)
-            goal = gather_frame(features, kappa - 1)
+            goal = (gather_frame(features, kappa - 1) if self.goal_keep is None
+                    else self.net.encode(goal_state, gather_images(images, kappa - 1)))
             recognized = features[:, ::stride]
         else:  # encode only what is used: the drawn steps, the goal, and for the plan every stride-th frame
             step_state = gather_steps(state, steps)
             features = self.net.encode(step_state, {key: gather_steps(v, steps) for key, v in images.items()})
-            goal = (self.net.encode(gather_frame(state, kappa - 1), gather_images(images, kappa - 1))
+            goal = (self.net.encode(goal_state, gather_images(images, kappa - 1))
                     if self.use_goal or self.use_plan else None)
             recognized = (self.net.encode(state[:, ::stride], {key: v[:, ::stride] for key, v in images.items()})
                           if self.use_plan else None)
@@ -374,7 +385,7 @@ class LfpPolicy(PreTrainedPolicy):
             mask = torch.ones_like(steps, dtype=torch.bool)
         difference = None
         if self.net.use_difference:
-            difference = gather_frame(state, kappa - 1)[:, None] - step_state
+            difference = self._seen_goal(gather_frame(state, kappa - 1)[:, None] - step_state)
             if cfg.standardise_goal_difference:
                 if self.training:  # over the trained steps with goals a short stretch of play ahead
                     at = torch.arange(k, device=state.device).expand(b, -1) if steps is None else steps
@@ -487,12 +498,14 @@ class LfpPolicy(PreTrainedPolicy):
             if len(goal_images) != len(images):
                 raise ValueError(f"{self.name} was trained with cameras {sorted(images)} but the goal images "
                                  "are missing; run the env with the same cameras")
-            goal = self.net.encode(goal_state[:, None], {k: v[:, None] for k, v in goal_images.items()})[:, 0]
+            goal = self.net.encode(self._seen_goal(goal_state)[:, None],
+                                   {k: v[:, None] for k, v in goal_images.items()})[:, 0]
         task = self._task_ids(batch, state.shape[0], state.device) if self.use_task else None
         self._goal_changed = self._note_goal(goal_state if self.use_goal or self.use_plan else None, task)
         if self.use_plan:
             z = self._run_time_plan(features[:, 0], goal)
-        difference = self._difference(goal_state - current)[:, None] if self.net.use_difference else None
+        difference = (self._difference(self._seen_goal(goal_state - current))[:, None] if self.net.use_difference
+                      else None)
         velocity = None
         if self.net.use_velocity:  # the motion over the last velocity_frames steps (since the episode's start at first)
             k = self.config.velocity_frames
@@ -560,6 +573,10 @@ class LfpPolicy(PreTrainedPolicy):
     def _velocity(self, change: Tensor) -> Tensor:
         scale = fitted(self.velocity_scale, "velocity_scale", "velocity_frames > 0")
         return change[..., : self.net.velocity_width] / scale
+
+    def _seen_goal(self, goal: Tensor) -> Tensor:
+        """The goal (or goal - state) as the policy sees it: the `goal_ignore` parts zeroed."""
+        return goal if self.goal_keep is None else goal * self.goal_keep
 
     def _difference(self, difference: Tensor) -> Tensor:
         if not self.config.standardise_goal_difference:

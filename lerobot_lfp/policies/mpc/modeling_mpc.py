@@ -14,9 +14,9 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 from torch import Tensor
 
 from lerobot_lfp.envs.controller import ACTION_HIGH, ACTION_LOW
-from lerobot_lfp.envs.scene import STATE_NAMES
 from lerobot_lfp.policies.common.action_codec import ActionCodec
 from lerobot_lfp.policies.common.processor_lfp import EE_POSE
+from lerobot_lfp.policies.common.state_names import state_name_index, state_names
 from lerobot_lfp.policies.common.task_index import task_indices
 from lerobot_lfp.policies.mpc.configuration_mpc import MPCConfig
 from lerobot_lfp.policies.mpc.cost import goal_cost, state_weights
@@ -52,21 +52,13 @@ class MPCPolicy(PreTrainedPolicy):
         super().__init__(config)
         config.validate_features()
         self.config = config
-        names = config.state_names
-        if names is None and dataset_meta is not None:
-            names = dataset_meta.features.get(OBS_STATE, {}).get("names")
-        if names is None and config.state_dim == len(STATE_NAMES):
-            names = list(STATE_NAMES)  # the playground's
-        if names is None or len(names) != config.state_dim:
-            raise ValueError(f"mpc weighs the goal cost by observation.state's names; got {names} for "
-                             f"{config.state_dim} dims (set --policy.state_names)")
-        config.state_names = list(names)
+        config.state_names = state_names(config, dataset_meta)  # the cost weights are resolved against them
         # Derived from the config at every load (not saved), so overriding the weights of a saved policy takes effect.
         cost_weight = state_weights(config.state_names, config.cost_weights)
         loss_weight = state_weights(config.state_names, config.model_loss_weights, default=1.0)
         self.world: LatentWorld | None = None
         if config.pixels:  # the model's state: the cameras' latent, then the proprio dims
-            index = proprio_index(config.state_names, config.proprio_names)
+            index = state_name_index(config.state_names, config.proprio_names, "proprio_names")
             self.register_buffer("proprio_index", index, persistent=False)
             self.world = LatentWorld(config.camera_keys, config.image_size, config.latent_dim, config.decoder_size)
             cost_weight = torch.cat([torch.full((config.latent_dim,), config.latent_cost_weight), cost_weight[index]])
@@ -354,12 +346,3 @@ class MPCPolicy(PreTrainedPolicy):
                 images[key] = image
             state = self.world.join(self.world.encode(images), state.index_select(-1, self.proprio_index))
         return state[:, 0], state[:, 1], ee_pose
-
-
-def proprio_index(names: list[str], prefixes: list[str]) -> Tensor:
-    """The indices of observation.state's parts whose names start with one of `prefixes` (the pixel variant's
-    proprio dims); every prefix must match a part."""
-    unknown = [p for p in prefixes if not any(n.startswith(p) for n in names)]
-    if unknown:
-        raise ValueError(f"proprio_names {unknown} match none of observation.state's names {names}")
-    return torch.tensor([i for i, n in enumerate(names) if any(n.startswith(p) for p in prefixes)], dtype=torch.long)
