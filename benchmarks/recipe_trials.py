@@ -113,10 +113,12 @@ def build(policy_type: str, overrides: dict, states: list[np.ndarray], actions: 
 
 
 def train(policy, pre, windows, steps: int, batch_size: int, seed: int, log_every: int = 500,
-          callbacks: dict | None = None) -> list[dict]:
+          callbacks: dict | None = None, ema: float = 0.0) -> list[dict]:
     """lerobot-train's update, top to bottom: preprocess, forward, backward, clip, step, policy.update().
 
     `callbacks`: {step: fn()} run after that optimizer step (e.g. a validation), in training mode again after.
+    `ema` > 0: an exponential moving average of the weights (this decay per step) is what the callbacks see and
+    what the policy holds at the end (a trial of weight averaging; lerobot-train has none).
     """
     import torch
 
@@ -127,6 +129,15 @@ def train(policy, pre, windows, steps: int, batch_size: int, seed: int, log_ever
     lr_scheduler = scheduler.build(optimizer, steps) if scheduler is not None else None
     gen = torch.Generator().manual_seed(seed)
     history = []
+    params = list(policy.parameters())
+    averaged = [q.detach().clone() for q in params] if ema > 0 else None
+
+    def swap() -> None:  # exchange the trained weights and their average
+        for q, a in zip(params, averaged, strict=True):
+            tmp = q.data.clone()
+            q.data.copy_(a)
+            a.copy_(tmp)
+
     policy.train()
     for step in range(1, steps + 1):
         batch = pre(windows.sample_batch(batch_size, gen, with_images=False))
@@ -139,11 +150,21 @@ def train(policy, pre, windows, steps: int, batch_size: int, seed: int, log_ever
             lr_scheduler.step()
         if hasattr(policy, "update"):
             policy.update()
+        if averaged is not None:
+            with torch.no_grad():
+                for q, a in zip(params, averaged, strict=True):
+                    a.mul_(ema).add_(q.detach(), alpha=1 - ema)
         if step % log_every == 0 or step == steps:
             history.append({"step": step, **info})
         if callbacks and step in callbacks and step != steps:
+            if averaged is not None:
+                swap()
             callbacks[step]()
+            if averaged is not None:
+                swap()
             policy.train()
+    if averaged is not None:
+        swap()
     return history
 
 
@@ -181,6 +202,11 @@ def main() -> None:
     p.add_argument("--play-from-demos", action="store_true",
                    help="gcbc / lmp: learn from the expert demos of all 18 tasks (--demos each) as unlabelled episodes "
                         "instead of play: tells what the play data costs against the goal conditioning itself")
+    p.add_argument("--play-root", type=Path, default=None,
+                   help="gcbc / lmp: learn from this LeRobot play dataset (e.g. a study's data/play) instead of "
+                        "simulating play")
+    p.add_argument("--demo-tasks", default="all",
+                   help="--play-from-demos: the tasks whose demos it learns from ('all' or comma-separated)")
     p.add_argument("--tasks", default=None, help="tasks to validate on: 'all' or comma-separated (default: --task)")
     p.add_argument("--cases", type=int, default=20, help="validation cases per task")
     p.add_argument("--steps", type=int, default=2000)
@@ -196,6 +222,8 @@ def main() -> None:
                         "'{\"rnn_context\": 32}' (each a dict of config fields)")
     p.add_argument("--val-at", nargs="*", type=int, default=[],
                    help="also validate at these optimizer steps (a learning curve from one run)")
+    p.add_argument("--ema", type=float, default=0.0,
+                   help="validate (and save) an exponential moving average of the weights with this decay per step")
     p.add_argument("--save", type=Path, default=None,
                    help="also save the trained policy and its processors here (a checkpoint lerobot-lfp eval loads)")
     p.add_argument("--name", default="")
@@ -217,9 +245,16 @@ def main() -> None:
     episode_tasks = None
     if on_play and a.play_from_demos:
         states, actions = [], []
-        for task in TASKS:
+        for task in (TASKS if a.demo_tasks == "all" else a.demo_tasks.split(",")):
             s_t, a_t = simulate("demo", a.demos, data_seed, task)
             states, actions = states + s_t, actions + a_t
+    elif on_play and a.play_root is not None:
+        from lerobot_lfp.data.windows import InMemoryWindows
+
+        w = InMemoryWindows.from_lerobot("local/lfp_play", a.play_root, image_keys=[], kappa_low=2, kappa_high=2)
+        spans = list(zip(w.episode_from.tolist(), w.episode_to.tolist(), strict=True))
+        states = [w.state[i:j].numpy() for i, j in spans]
+        actions = [w.action[i:j].numpy() for i, j in spans]
     elif on_play:
         states, actions = simulate("play", a.play_minutes, data_seed, noise=a.play_noise,
                                    moving=a.play_noise_moving, clear=a.play_noise_clear)
@@ -244,7 +279,7 @@ def main() -> None:
 
     t1 = time.time()
     history = train(policy, pre, windows, a.steps, a.batch_size, a.seed,
-                    callbacks={s: validate_at(s) for s in a.val_at})
+                    callbacks={s: validate_at(s) for s in a.val_at}, ema=a.ema)
     train_s = time.time() - t1
     if a.save is not None:
         policy.save_pretrained(a.save)
@@ -264,7 +299,9 @@ def main() -> None:
         print(f"  variant {v}: average {100 * variants[v]['average']:.1f}%", flush=True)
     curve[a.steps] = success["average"]
     row = {"name": a.name, "policy": a.policy, "set": overrides, "steps": a.steps, "batch_size": a.batch_size,
-           "data": (f"{a.demos} demos of each task, unlabelled" if on_play and a.play_from_demos else
+           "ema": a.ema,
+           "data": (f"{a.demos} demos of each of {a.demo_tasks} tasks, unlabelled" if on_play and a.play_from_demos else
+                    f"play from {a.play_root}" if on_play and a.play_root is not None else
                     f"play {a.play_minutes} min" + (f", execution noise {a.play_noise:g} m" if a.play_noise else "")
                     + (f" while moving >= {a.play_noise_moving:g} m/frame" if a.play_noise_moving else "")
                     + (f", clear of contacts {a.play_noise_clear:g} m" if a.play_noise_clear else "")

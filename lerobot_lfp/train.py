@@ -104,6 +104,16 @@ class FreshWindows(torch.utils.data.Dataset):
         self._calls += 1
         return self.windows[i % len(self.windows)]
 
+    def __getitems__(self, indices: list[int]) -> list[dict]:
+        """A whole batch from one vectorised gather (torch's DataLoader calls this instead of `__getitem__` per
+        item): the same windows as item by item, at a fraction of the per-item overhead. A batch that straddles
+        a pass boundary is drawn in the pass of its first item."""
+        n = len(self.windows)
+        self.windows.set_epoch(self._calls // n)
+        self._calls += len(indices)
+        batch = self.windows.get_batch([int(i) % n for i in indices])
+        return [{key: value[j] for key, value in batch.items()} for j in range(len(indices))]
+
 
 def make_window_dataset(cfg, holdout: float = 0.0, held_out: dict | None = None) -> FreshWindows:
     """Replacement for `lerobot.datasets.factory.make_dataset` (same argument: the TrainPipelineConfig).

@@ -322,6 +322,8 @@ def test_loss_at_the_window_start_trains_its_first_step_only(kind, play_root):
         PreTrainedConfig.get_choice_class(kind)(loss_step_position="end")
     with pytest.raises(ValueError, match="standardise_goal_difference=True scales the goal - state input"):
         PreTrainedConfig.get_choice_class(kind)(goal_state_difference=False, standardise_goal_difference=True)
+    with pytest.raises(ValueError, match="difference_scale_floor must be > 0, got 0"):
+        PreTrainedConfig.get_choice_class(kind)(difference_scale_floor=0)
 
 
 def test_recognition_stride_reads_every_stride_th_frame(play_root):
@@ -529,8 +531,6 @@ def test_standardised_goal_difference_is_divided_by_its_fitted_rms(play_root, tm
     """standardise_goal_difference: the first training batch fits goal - state's RMS per dimension over the trained
     steps whose goal is less than short_kappa_high steps ahead (floored); the network then sees the difference over
     it, at training and at run time; it is saved."""
-    from lerobot_lfp.policies.common.modeling_lfp import DIFFERENCE_SCALE_FLOOR
-
     policy, ds = _policy("gcbc", play_root, "t/play", policy_network="mlp", kappa_high=32, loss_steps=1,
                          loss_step_position="start", standardise_goal_difference=True, short_kappa_high=25)
     batch = _normalized(policy, ds, _windows(ds, policy.config, 4))
@@ -543,7 +543,7 @@ def test_standardised_goal_difference_is_divided_by_its_fitted_rms(play_root, tm
     policy.forward(batch)
     state = batch["observation.state"]
     difference = (state[torch.arange(4), kappa - 1] - state[:, 0])[:2]  # goal minus first step, 16 and 19 ahead
-    want = difference.pow(2).mean(0).sqrt().clamp(min=DIFFERENCE_SCALE_FLOOR)
+    want = difference.pow(2).mean(0).sqrt().clamp(min=policy.config.difference_scale_floor)
     torch.testing.assert_close(policy.difference_scale, want)
     pre, post = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
     obs = {"observation.state": ds[5]["observation.state"][None], "task": ["play"],

@@ -113,6 +113,8 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     # short stretch of play changes (a few centimetres of the block, a door's travel) is then an input of unit
     # size (the plain reference MLP standardises its goal - state input over goals 16-32 steps ahead the same way).
     standardise_goal_difference: bool = False
+    # ... the smallest of those RMS (normalised units): no goal - state dimension is magnified more than 1 / this.
+    difference_scale_floor: float = 0.05
     # Goal-conditioned types: parts of observation.state the goal does not pass to the policy (name prefixes, e.g.
     # ["ee_", "gripper_width", "joint"]: the hand). Their normalised goal values and goal - state differences are
     # zeroed, so the policy reads the task from what the goal changes on the desk, not from where the hand ended.
@@ -235,6 +237,8 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
                              f"and loss_steps=1 without velocity_frames, got {self.policy_network!r}, "
                              f"loss_steps={self.loss_steps}, velocity_frames={self.velocity_frames} (or set "
                              f"loss_step_position='uniform')")
+        if not self.difference_scale_floor > 0:
+            raise ValueError(f"difference_scale_floor must be > 0, got {self.difference_scale_floor}")
         if self.standardise_goal_difference and not self.goal_state_difference:
             raise ValueError("standardise_goal_difference=True scales the goal - state input, which "
                              "goal_state_difference=False does not feed: set both True, or "

@@ -137,7 +137,6 @@ class GaussianFromFeatures(nn.Module):
         return mu, log_std.clamp(self.min_log_std, self.max_log_std)
 
 
-DIFFERENCE_SCALE_FLOOR = 0.05  # normalised units: no goal - state dimension is magnified more than 20x
 STANDARD_CODEC_SCALE = 4.0  # relative_targets="standard": raw offsets, clamped only past 4 m / 4 rad
 
 
@@ -391,7 +390,7 @@ class LfpPolicy(PreTrainedPolicy):
                     at = torch.arange(k, device=state.device).expand(b, -1) if steps is None else steps
                     near = mask & ((kappa[:, None] - 1 - at) < cfg.short_kappa_high)
                     fit_rms_once(self.difference_scale, difference[near if near.any() else mask],
-                                 floor=DIFFERENCE_SCALE_FLOOR)
+                                 floor=cfg.difference_scale_floor)
                 difference = self._difference(difference)
         velocity = None
         if self.net.use_velocity:
