@@ -38,9 +38,14 @@ for s in 1 2; do
 done
 run $T --policy gcbc --play-minutes 180 --steps 30000 --seed 0 --val-at 6000 12000 20000 --name s11-gcbc-play180-30k-s0
 run $T --policy gcbc --play-minutes 180 --steps 20000 --seed 0 --val-at 3000 6000 12000 --ema 0.999 --name s11-gcbc-play180-ema0.999-s0
-run $T --policy lmp --play-minutes 180 --steps 30000 --seed 0 --val-at 6000 12000 20000 --name s11-lmp-play180-30k-s0
+run $T --policy lmp --play-minutes 180 --steps 30000 --seed 0 --val-at 6000 12000 20000 \
+  --save outputs/recipe/ckpt_lmp_play180_30k --name s11-lmp-play180-30k-s0
 run $T --policy lmp --play-minutes 180 --steps 6000 --seed 1 --val-at 3000 --name s11-lmp-play180-6k-s1
 # The study's own play (the ninth session's run): is the study's gap in its data or in lerobot-lfp train?
 run $T --policy lmp --play-root outputs/reproduce/state9/data/play --steps 6000 --seed 0 --val-at 3000 --name s11-lmp-studyplay-6k-s0
 run $T --policy gcbc --play-root outputs/reproduce/state9/data/play --steps 6000 --seed 0 --val-at 3000 --name s11-gcbc-studyplay-6k-s0
 wait
+# The 30,000-step lmp on 8 more validation cases of each task (cases 8-15).
+.venv/bin/lerobot-lfp eval --policy.path=outputs/recipe/ckpt_lmp_play180_30k --env.type=playground --env.task=all \
+  --env.cameras=[] --env.split=val --eval.n_episodes=8 --eval.batch_size=8 --seed=8 \
+  --output_dir=outputs/recipe/eval_lmp30k_val8to15
