@@ -49,3 +49,6 @@ wait
 .venv/bin/lerobot-lfp eval --policy.path=outputs/recipe/ckpt_lmp_play180_30k --env.type=playground --env.task=all \
   --env.cameras=[] --env.split=val --eval.n_episodes=8 --eval.batch_size=8 --seed=8 \
   --output_dir=outputs/recipe/eval_lmp30k_val8to15
+.venv/bin/lerobot-lfp eval --policy.path=outputs/recipe/ckpt_lmp_play180_30k --env.type=playground --env.task=all \
+  --env.cameras=[] --env.split=val --env.perturbation=0.4 --eval.n_episodes=8 --eval.batch_size=8 \
+  --output_dir=outputs/recipe/eval_lmp30k_val_perturbed0.4
