@@ -61,6 +61,27 @@ def simulate(kind: str, amount: int, seed: int, task: str = "", noise: float = 0
     return states, actions
 
 
+def demos_of(tasks, demos: int, seed: int) -> tuple[list[np.ndarray], list[np.ndarray], list[str]]:
+    """The cached demos of each task, one after the other: states, actions and each episode's task."""
+    states, actions, episode_tasks = [], [], []
+    for task in tasks:
+        s_t, a_t = simulate("demo", demos, seed, task)
+        states, actions, episode_tasks = states + s_t, actions + a_t, episode_tasks + [task] * len(s_t)
+    return states, actions, episode_tasks
+
+
+def recorded_episodes(root: Path) -> tuple[list[np.ndarray], list[np.ndarray]]:
+    """Each episode's states and actions of a LeRobot dataset on disk (e.g. a study's data/play)."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
+
+    from lerobot_lfp.data.frames import read_frames
+
+    meta = LeRobotDatasetMetadata("local/lfp_play", root=root)
+    state, action, _ = read_frames(Path(root), meta)
+    spans = list(zip(meta.episodes["dataset_from_index"], meta.episodes["dataset_to_index"], strict=True))
+    return [state[i:j] for i, j in spans], [action[i:j] for i, j in spans]
+
+
 def stats_of(x: np.ndarray) -> dict:
     return {"mean": x.mean(0), "std": x.std(0), "min": x.min(0), "max": x.max(0), "count": np.array([len(x)])}
 
@@ -244,25 +265,14 @@ def main() -> None:
     t0 = time.time()
     episode_tasks = None
     if on_play and a.play_from_demos:
-        states, actions = [], []
-        for task in (TASKS if a.demo_tasks == "all" else a.demo_tasks.split(",")):
-            s_t, a_t = simulate("demo", a.demos, data_seed, task)
-            states, actions = states + s_t, actions + a_t
+        states, actions, _ = demos_of(TASKS if a.demo_tasks == "all" else a.demo_tasks.split(","), a.demos, data_seed)
     elif on_play and a.play_root is not None:
-        from lerobot_lfp.data.windows import InMemoryWindows
-
-        w = InMemoryWindows.from_lerobot("local/lfp_play", a.play_root, image_keys=[], kappa_low=2, kappa_high=2)
-        spans = list(zip(w.episode_from.tolist(), w.episode_to.tolist(), strict=True))
-        states = [w.state[i:j].numpy() for i, j in spans]
-        actions = [w.action[i:j].numpy() for i, j in spans]
+        states, actions = recorded_episodes(a.play_root)
     elif on_play:
         states, actions = simulate("play", a.play_minutes, data_seed, noise=a.play_noise,
                                    moving=a.play_noise_moving, clear=a.play_noise_clear)
     elif a.policy == "mtbc":  # the demos of every task, each episode labelled with its task
-        states, actions, episode_tasks = [], [], []
-        for task in TASKS:
-            s_t, a_t = simulate("demo", a.demos, a.seed, task)
-            states, actions, episode_tasks = states + s_t, actions + a_t, episode_tasks + [task] * len(s_t)
+        states, actions, episode_tasks = demos_of(TASKS, a.demos, a.seed)
     else:
         states, actions = simulate("demo", a.demos, a.seed, a.task)
     data_s = time.time() - t0
