@@ -186,6 +186,27 @@ def test_state_preset_trains_each_type_at_its_own_batch(tmp_path):
     assert [batch(n) for n in ("train_lmp_paper", "train_gcbc_paper", "train_mtbc")] == [64] * 3
 
 
+def test_state_preset_gives_each_run_its_own_step_budget(tmp_path):
+    """The paper-recipe runs train `paper_recipe_steps`, the ablation's budgets `ablation_steps`, the rest their
+    type's `steps`; lmp's long run starts first."""
+    from lerobot_lfp.study.pipeline import Study
+
+    preset = get_preset("state")
+    jobs = Study(preset, tmp_path / "work", tmp_path / "out").jobs()
+    by_name = {j.name: j for j in jobs}
+
+    def steps(name: str) -> int:
+        (arg,) = [a for a in by_name[name].command() if a.startswith("--steps=")]
+        return int(arg.split("=")[1])
+
+    assert preset.paper_recipe_steps is not None and preset.paper_recipe_steps != preset.steps["lmp"]
+    assert [steps(n) for n in ("train_lmp_paper", "train_gcbc_paper")] == [preset.paper_recipe_steps] * 2
+    assert [steps(n) for n in ("train_lmp_30min", "train_lmp_60min")] == [preset.ablation_steps] * 2
+    assert [steps(n) for n in ("train_lmp", "train_gcbc", "train_mtbc")] == [preset.steps[t] for t in
+                                                                             ("lmp", "gcbc", "mtbc")]
+    assert [j.name for j in jobs if j.name.startswith("train_")][0] == "train_lmp"
+
+
 def _states(n: int) -> np.ndarray:
     s = np.zeros((n, len(STATE_NAMES)), dtype=np.float32)
     s[:, STATE_NAMES.index("block_qw")] = 1

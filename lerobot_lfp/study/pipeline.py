@@ -60,7 +60,7 @@ class Study:
         trains = [self._train("lmp", "lmp", "play"), self._train("gcbc", "gcbc", "play"),
                   self._train("mtbc", "mtbc", "demos")]
         trains += [self._train(f"{t}_paper", t, "play", extra=PAPER_RECIPE + (PAPER_RECIPE_LMP if t == "lmp" else []),
-                               batch=p.batch_size) for t in p.paper_recipe_policies]
+                               batch=p.batch_size, steps=p.paper_recipe_steps) for t in p.paper_recipe_policies]
         trains += [self._train(f"lmp_{m:g}min", "lmp", "play", minutes=m) for m in p.ablation_minutes]
         trains += [self._train(f"bc_{t}", "bc", "demos", task=t) for t in TASKS]
         evals = [self._eval_job(name, [name]) for name in ("lmp", "gcbc", "mtbc")]
@@ -73,18 +73,20 @@ class Study:
             if "classifier" in p.mpc_goals:
                 trains.append(self._goal_classifier_job())
             evals += [self._mpc_eval_job(goal) for goal in p.mpc_goals]
-        # Longest first within each stage keeps both lanes busy to the end.
-        order = [*[f"train_{t}_paper" for t in p.paper_recipe_policies], "train_mpc", "train_lmp", "train_gcbc",
-                 *[f"train_lmp_{m:g}min" for m in p.ablation_minutes], "train_mtbc"]
+        # Longest first within each stage keeps both lanes busy to the end (lmp's 30,000 steps are the longest).
+        order = ["train_lmp", *[f"train_{t}_paper" for t in p.paper_recipe_policies],
+                 *[f"train_lmp_{m:g}min" for m in reversed(p.ablation_minutes)], "train_mpc", "train_mtbc",
+                 "train_gcbc"]
         trains.sort(key=lambda j: order.index(j.name) if j.name in order else len(order))
         return jobs + trains + evals
 
     def _train(self, name: str, policy: str, data: str, task: str | None = None, minutes: float | None = None,
-               extra: list[str] | None = None, batch: int | None = None) -> Job:
+               extra: list[str] | None = None, batch: int | None = None, steps: int | None = None) -> Job:
         p = self.p
         batch = p.batch_of(policy) if batch is None else batch
         out = self.run_dir(name)
-        steps = p.ablation_steps if minutes is not None else p.steps[policy]
+        if steps is None:
+            steps = p.ablation_steps if minutes is not None else p.steps[policy]
         # Each play budget is trained like the main lmp and picked on validation: its own optimum, not a fixed step.
         save = min(p.save_every["lmp"], steps) if minutes is not None else p.save_every[policy]
 

@@ -70,6 +70,8 @@ class Preset:
     threads_per_lane: int = 1
     policy_overrides: dict[str, list[str]] = field(default_factory=dict)
     paper_recipe_policies: tuple[str, ...] = ("lmp", "gcbc")  # also trained as <type>_paper with PAPER_RECIPE
+    # Their optimizer steps (batch `batch_size`) where they differ from `steps` (None: the same as the type's own).
+    paper_recipe_steps: int | None = None
     chain_policies: tuple[str, ...] = ("lmp", "gcbc", "mtbc")  # evaluated on chains of five goals (CALVIN's)
     test_chains: int = 100
     # Planning from play (`mpc`, trained on the same play): "state" plans toward the goal states, "classifier" toward
@@ -103,14 +105,20 @@ PRESETS = {
     ),
     "state": Preset(
         name="state", play_minutes=180, episode_minutes=3, demos_per_task=100, random_minutes=60,
-        # Fair budgets: gcbc as many steps as lmp (they differ only by the plan); mtbc as many as lmp on half the
-        # data (90 min of demos vs 180 of play); each bc 2,000 (its validation trials' budget) on ~5 min of demos,
-        # 10x lmp's steps per minute.
+        # lmp trains 30,000 steps: its validation success still rose there on 180 min of play (71.5 / 78.5 / 84.0% at
+        # 6k / 20k / 30k, results/recipe/, eleventh session). Fair budgets: gcbc as many steps as lmp (they differ
+        # only by the plan); mtbc as many as lmp on half the data (90 min of demos vs 180 of play); each bc 2,000
+        # (its validation trials' budget) on ~5 min of demos, 10x lmp's steps per minute. Four checkpoints each,
+        # chosen on 6 validation cases a task (108 episodes).
         # mpc: 6,000 steps, the budget of results/mpc (26 min on one core); one checkpoint, nothing to select.
-        steps={"lmp": 7500, "gcbc": 7500, "mtbc": 7500, "bc": 2000, "mpc": 6000},
-        save_every={"lmp": 1500, "gcbc": 1500, "mtbc": 1500, "bc": 500, "mpc": 6000},
-        ablation_minutes=(30, 60), ablation_steps=7500, val_episodes_per_task=2, test_episodes_per_task=20,
+        steps={"lmp": 30000, "gcbc": 30000, "mtbc": 30000, "bc": 2000, "mpc": 6000},
+        save_every={"lmp": 7500, "gcbc": 7500, "mtbc": 7500, "bc": 500, "mpc": 6000},
+        # The play-budget ablation and the paper's recipe keep the tenth session's 7,500-step budget doubled / as
+        # it was, so the whole run fits 2.5 h on 2 cores: the ablation's budgets (30, 60 and the main 180 min,
+        # the latter from lmp's own checkpoints up to 15,000) are each picked on validation at 7,500 or 15,000.
+        ablation_minutes=(30, 60), ablation_steps=15000, val_episodes_per_task=6, test_episodes_per_task=20,
         perturbations=(0.0, 0.1, 0.2, 0.3, 0.4), perturbed_episodes_per_task=10, mpc_goals=("state", "classifier"),
+        paper_recipe_steps=7500,
         # lmp and gcbc train one step of each window (loss_step_position="start"): 256 windows, their trials' batch;
         # mpc 256, the batch of results/mpc's 6,000 steps.
         batch_sizes={"lmp": 256, "gcbc": 256, "mpc": 256},

@@ -40,6 +40,12 @@ def _aggregate(results: list[dict], key: str) -> dict:
     return {"per_task": per_task, "average": sum(per_task.values()) / len(per_task), "ci95": [lo, hi], "episodes": n}
 
 
+def _paper_steps(p: dict) -> str:
+    """The paper-recipe runs' optimizer steps, in words (a preset without the field gave them the type's own)."""
+    steps = p.get("paper_recipe_steps")
+    return f"{steps:,} steps each" if steps else "the same steps as each type's defaults"
+
+
 def summarize(evals: dict, analysis: dict, study, wall: float, command: str) -> dict:
     p = study.p
     policies = {}
@@ -230,7 +236,8 @@ def markdown(s: dict, files: dict[str, str]) -> str:
         L += ["", "## The paper's recipe at this budget", "",
               "The same policy types trained with the paper's action recipe (absolute poses, one discretized "
               "logistic mixture over all 8 action dims with the gripper, the paper's GRU over whole windows; "
-              f"`configs/*_paper.json`), same data, steps (batch {p['batch_size']}) and test cases, beside this "
+              f"`configs/*_paper.json`), same data and test cases, {_paper_steps(p)} (batch {p['batch_size']}), "
+              "beside this "
               "project's defaults (relative actions, MSE head, binary gripper head; `results/recipe/`).", "",
               "| policy | defaults | paper's recipe | paper (reported) |",
               "|---|---|---|---|"]
