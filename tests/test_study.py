@@ -60,9 +60,10 @@ def test_smoke_preset_writes_every_artefact(smoke):
         assert mpc["planning_ms_per_step"] > 0
     assert json.loads((base / "work" / "train" / "mpc_classifier" / "config.json").read_text())["goal"] == "classifier"
     assert "MPC (goal states) >= GCBC on the door, drawer and button tasks" in {t["target"] for t in s["targets"]}
-    assert set(s["chains"]) == {"lmp", "gcbc", "mtbc"}
-    for c in s["chains"].values():
-        assert c["chains"] == 2 and 0 <= c["average_length"] <= 5 and len(c["lengths"]) == 2
+    assert set(s["chains"]) == {"lmp", "gcbc", "mtbc", "mpc"}
+    for n, c in s["chains"].items():
+        k = 1 if n == "mpc" else 2  # mpc on the first of the test chains (its planning's cost)
+        assert c["chains"] == k and 0 <= c["average_length"] <= 5 and len(c["lengths"]) == k
     assert {"LMP's average chain length > 3.0", "LMP's average chain length > GCBC's", "BC >= 70.3%"} <= {
         t["target"] for t in s["targets"]}
     assert list((base / "work" / "videos" / "chains_lmp").rglob("*.mp4"))

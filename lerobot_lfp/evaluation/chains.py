@@ -97,7 +97,7 @@ def evaluate_chains(loaded, env_cfg, n_chains: int, *, seed: int = 0, batch_size
         raise ValueError(f"the number of chains must be >= 1, got {n_chains}")
     if loaded.config.type in SINGLE_TASK_TYPES:
         raise ValueError(f"a {loaded.config.type} policy does one task; chains need a goal- or task-conditioned "
-                         "policy (lmp, gcbc, mtbc)")
+                         "policy (lmp, gcbc, mtbc, mpc)")
     if env_cfg.task != CHAIN_TASK:
         raise ValueError(f"chains run on --env.task={CHAIN_TASK}, got {env_cfg.task!r}")
     check_env_matches_policy(loaded.config, env_cfg)

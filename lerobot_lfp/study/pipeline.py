@@ -181,7 +181,8 @@ class Study:
         spec_path, out = self.work / "eval" / f"chains_{name}.spec.json", self.eval_out(f"chains_{name}")
 
         def command() -> list[str]:
-            spec = {"name": name, "eval_json": str(self.eval_out(name)), "chains": p.test_chains, "seed": 0,
+            chains = p.mpc_test_chains if name == "mpc" else p.test_chains
+            spec = {"name": name, "eval_json": str(self.eval_out(name)), "chains": chains, "seed": 0,
                     "env": {"cameras": list(p.cameras), "image_size": p.image_size,
                             "episode_length": p.episode_length},
                     "batch_size": p.eval_batch_size, "threads": p.threads_per_lane,

@@ -72,8 +72,10 @@ class Preset:
     paper_recipe_policies: tuple[str, ...] = ("lmp", "gcbc")  # also trained as <type>_paper with PAPER_RECIPE
     # Their optimizer steps (batch `batch_size`) where they differ from `steps` (None: the same as the type's own).
     paper_recipe_steps: int | None = None
-    chain_policies: tuple[str, ...] = ("lmp", "gcbc", "mtbc")  # evaluated on chains of five goals (CALVIN's)
+    # Evaluated on chains of five goals (CALVIN's); "mpc" (goal states) where `mpc_goals` has "state".
+    chain_policies: tuple[str, ...] = ("lmp", "gcbc", "mtbc")
     test_chains: int = 100
+    mpc_test_chains: int = 20  # mpc plans tens of ms a control step: the first 20 of the same test chains
     # Planning from play (`mpc`, trained on the same play): "state" plans toward the goal states, "classifier" toward
     # success classifiers fitted from `goal_examples` examples per task (train-split cases). Each plans for tens of
     # ms a control step, so it is scored on the first `mpc_test_episodes_per_task` of the same test cases.
@@ -81,6 +83,11 @@ class Preset:
     mpc_test_episodes_per_task: int = 5
     goal_examples: int = 5
     seed: int = 1000
+
+    def __post_init__(self):
+        if "mpc" in self.chain_policies and "state" not in self.mpc_goals:
+            raise ValueError(f"preset {self.name!r}: chain_policies has 'mpc' but mpc_goals {self.mpc_goals} has no "
+                             "'state' (the chains give mpc goal states)")
 
     def batch_of(self, policy: str) -> int:
         return self.batch_sizes.get(policy, self.batch_size)
@@ -97,7 +104,7 @@ PRESETS = {
         ablation_minutes=(1,), ablation_steps=10, val_episodes_per_task=1, test_episodes_per_task=1,
         perturbations=(0.0, 0.4), perturbed_episodes_per_task=1, episode_length=40, batch_size=8, test_chains=2,
         eval_batch_size=1, tsne_windows=64, tsne_demos_per_task=1, mpc_goals=("state", "classifier"),
-        mpc_test_episodes_per_task=1, goal_examples=1,
+        mpc_test_episodes_per_task=1, goal_examples=1, chain_policies=("lmp", "gcbc", "mtbc", "mpc"), mpc_test_chains=1,
         policy_overrides={**{t: ["--policy.rnn_hidden_dim=32", "--policy.state_hidden_dims=[32]"]
                              for t in ("lmp", "gcbc", "bc", "mtbc")},
                           "mpc": ["--policy.ensemble_size=2", "--policy.model_hidden_dims=[32]",
@@ -118,7 +125,7 @@ PRESETS = {
         # the latter from lmp's own checkpoints up to 15,000) are each picked on validation at 7,500 or 15,000.
         ablation_minutes=(30, 60), ablation_steps=15000, val_episodes_per_task=6, test_episodes_per_task=20,
         perturbations=(0.0, 0.1, 0.2, 0.3, 0.4), perturbed_episodes_per_task=10, mpc_goals=("state", "classifier"),
-        paper_recipe_steps=7500,
+        paper_recipe_steps=7500, chain_policies=("lmp", "gcbc", "mtbc", "mpc"),
         # lmp and gcbc train one step of each window (loss_step_position="start"): 256 windows, their trials' batch;
         # mpc 256, the batch of results/mpc's 6,000 steps.
         batch_sizes={"lmp": 256, "gcbc": 256, "mpc": 256},

@@ -298,16 +298,18 @@ def markdown(s: dict, files: dict[str, str]) -> str:
               "`study.coverage.demo_reset_seconds`): play / demos **" + f"{with_resets:.2f}x**."]
     chains = s.get("chains") or {}
     if chains:
-        n_chains = next(iter(chains.values()))["chains"]
+        counts = sorted({c["chains"] for c in chains.values()}, reverse=True)
+        n_chains = " or ".join(str(n) for n in counts) + (" (the first ones; see the table)" if len(counts) > 1 else "")
         L += ["", "## Chains of five goals (CALVIN's protocol)", "", f"![chains]({files['chains']})", "",
               f"{n_chains} seeded test chains (`envs/chains.py`): five different tasks whose preconditions hold in "
               "turn, each goal the scripted expert's state after that subtask, the next goal given once the current "
               f"oracle fires, at most {p['episode_length']} steps per subtask. Average length: the mean number of "
               "tasks done in a row (95% t-interval).", "",
-              "| policy | average length | >= 1 | >= 2 | >= 3 | >= 4 | 5 |", "|---|---|---|---|---|---|---|"]
+              "| policy | chains | average length | >= 1 | >= 2 | >= 3 | >= 4 | 5 |",
+              "|---|---|---|---|---|---|---|---|"]
         for n, c in chains.items():
             lo, hi = c["average_length_ci95"]
-            L.append(f"| {n} | **{c['average_length']:.2f}** ({lo:.2f}-{hi:.2f}) | "
+            L.append(f"| {n} | {c['chains']} | **{c['average_length']:.2f}** ({lo:.2f}-{hi:.2f}) | "
                      + " | ".join(_pct(c["at_least"][str(k)]["share"]) for k in range(1, 6)) + " |")
         L += ["", "Success per task where it came up inside a chain (done / attempted):", "",
               "| task | " + " | ".join(chains) + " |", "|---|" + "---|" * len(chains)]
