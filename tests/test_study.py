@@ -170,6 +170,15 @@ def test_unknown_preset_is_refused():
     assert set(PRESETS) == {"smoke", "state", "pixels"}
 
 
+def test_mpc_chains_need_goal_state_mpc():
+    from dataclasses import replace
+
+    smoke = get_preset("smoke")
+    assert "mpc" in smoke.chain_policies and "state" in smoke.mpc_goals
+    with pytest.raises(ValueError, match="chain_policies has 'mpc' but mpc_goals \\('classifier',\\)"):
+        replace(smoke, mpc_goals=("classifier",))
+
+
 def test_state_preset_trains_each_type_at_its_own_batch(tmp_path):
     """lmp and gcbc (one trained step a window) at 256 windows, the ablation's lmp too, and mpc (results/mpc's
     batch); the paper-recipe runs and the demo policies at the preset's common batch."""
