@@ -170,6 +170,20 @@ def test_unknown_preset_is_refused():
     assert set(PRESETS) == {"smoke", "state", "pixels"}
 
 
+def test_only_picks_the_named_jobs_and_what_they_need(tmp_path):
+    """`reproduce --only chains_lmp` runs play's collection, lmp's training and evaluation and its chains: no other."""
+    from lerobot_lfp.study.jobs import with_dependencies
+    from lerobot_lfp.study.pipeline import Study
+
+    jobs = Study(get_preset("state"), tmp_path / "work", tmp_path / "out").jobs()
+    assert [j.name for j in with_dependencies(jobs, ["chains_lmp"])] == ["collect_play", "train_lmp", "eval_lmp",
+                                                                           "chains_lmp"]
+    assert [j.name for j in with_dependencies(jobs, ["eval_gcbc", "train_lmp"])] == ["collect_play", "train_lmp",
+                                                                                      "train_gcbc", "eval_gcbc"]
+    with pytest.raises(ValueError, match=r"unknown jobs \['train_lmpp'\]"):
+        with_dependencies(jobs, ["train_lmpp"])
+
+
 def test_mpc_chains_need_goal_state_mpc():
     from dataclasses import replace
 

@@ -33,6 +33,21 @@ def _tail(path: Path, n: int = 30) -> str:
     return "\n".join(lines[-n:])
 
 
+def with_dependencies(jobs: list[Job], names: list[str]) -> list[Job]:
+    """The jobs named and every job they depend on, directly or not, in the list's order."""
+    by_name = {j.name: j for j in jobs}
+    unknown = [n for n in names if n not in by_name]
+    if unknown:
+        raise ValueError(f"unknown jobs {unknown}; this study's jobs are {list(by_name)}")
+    needed, todo = set(), list(names)
+    while todo:
+        name = todo.pop()
+        if name not in needed:
+            needed.add(name)
+            todo += by_name[name].deps
+    return [j for j in jobs if j.name in needed]
+
+
 def run_jobs(jobs: list[Job], work: Path, lanes: int, env: dict[str, str], log: Callable[[str], None] = print) -> None:
     """Run every job not yet done, at most `lanes` at a time, in list order as dependencies allow."""
     names = [j.name for j in jobs]

@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 from lerobot_lfp.envs.tasks import TASKS
-from lerobot_lfp.study.jobs import Job, run_jobs
+from lerobot_lfp.study.jobs import Job, run_jobs, with_dependencies
 from lerobot_lfp.study.presets import PAPER_RECIPE, PAPER_RECIPE_LMP, REPO_IDS, Preset
 
 PY = sys.executable
@@ -195,8 +195,9 @@ class Study:
         return Job(f"chains_{name}", command, deps=[f"eval_{name}"])
 
     # ----- the whole run -------------------------------------------------------------------------
-    def run(self, command: str, report_only: bool = False) -> dict:
-        """Run every job not done yet, then the analysis and the report (`report_only`: only those two)."""
+    def run(self, command: str, report_only: bool = False, only: list[str] | None = None) -> dict | None:
+        """Run every job not done yet, then the analysis and the report (`report_only`: only those two; `only`: just
+        the named jobs and what they depend on, then stop without a report, returning None)."""
         self.work.mkdir(parents=True, exist_ok=True)
         timing_path = self.work / "timing.json"
         timing = json.loads(timing_path.read_text()) if timing_path.exists() else {"sessions": []}
@@ -214,8 +215,10 @@ class Study:
                 raise FileNotFoundError(f"--report-only: these jobs of {self.work} are not done: {missing}")
         try:
             if not report_only:
-                run_jobs(self.jobs(), self.work, self.p.lanes, env,
-                         log=lambda m: print(f"[reproduce] {m}", flush=True))
+                jobs = self.jobs() if only is None else with_dependencies(self.jobs(), only)
+                run_jobs(jobs, self.work, self.p.lanes, env, log=lambda m: print(f"[reproduce] {m}", flush=True))
+            if only is not None:
+                return None
             from lerobot_lfp.study.analysis import analyse
 
             analysis = analyse(self)
