@@ -1,5 +1,5 @@
-"""The sizes of one run of the study. `smoke` checks the machinery in CI, `state` fits 2 CPU cores in under
-2.5 hours, `pixels` is sized for one GPU."""
+"""The sizes of one run of the study. `smoke` checks the machinery in CI, `state` is sized for 2 CPU cores (its
+30,000-step play policies put a whole run near 3 h, from the twelfth session's job times), `pixels` for one GPU."""
 
 from __future__ import annotations
 
@@ -120,9 +120,10 @@ PRESETS = {
         # mpc: 6,000 steps, the budget of results/mpc (26 min on one core); one checkpoint, nothing to select.
         steps={"lmp": 30000, "gcbc": 30000, "mtbc": 30000, "bc": 2000, "mpc": 6000},
         save_every={"lmp": 7500, "gcbc": 7500, "mtbc": 7500, "bc": 500, "mpc": 6000},
-        # The play-budget ablation and the paper's recipe keep the tenth session's 7,500-step budget doubled / as
-        # it was, so the whole run fits 2.5 h on 2 cores: the ablation's budgets (30, 60 and the main 180 min,
-        # the latter from lmp's own checkpoints up to 15,000) are each picked on validation at 7,500 or 15,000.
+        # The play-budget ablation trains 15,000 steps, its budgets (30, 60 and the main 180 min, the latter from
+        # lmp's own checkpoints up to 15,000) each picked on validation at 7,500 or 15,000; the paper's recipe keeps
+        # the tenth session's 7,500 steps of 64. Job times (twelfth session, results/recipe/README.md): lmp 80 min,
+        # gcbc 14, each paper run 30, each evaluation 9: about 3 h in all, over the issue's 2.5 h.
         ablation_minutes=(30, 60), ablation_steps=15000, val_episodes_per_task=6, test_episodes_per_task=20,
         perturbations=(0.0, 0.1, 0.2, 0.3, 0.4), perturbed_episodes_per_task=10, mpc_goals=("state", "classifier"),
         paper_recipe_steps=7500, chain_policies=("lmp", "gcbc", "mtbc", "mpc"),
