@@ -176,10 +176,10 @@ def test_only_picks_the_named_jobs_and_what_they_need(tmp_path):
     from lerobot_lfp.study.pipeline import Study
 
     jobs = Study(get_preset("state"), tmp_path / "work", tmp_path / "out").jobs()
-    assert [j.name for j in with_dependencies(jobs, ["chains_lmp"])] == ["collect_play", "train_lmp", "eval_lmp",
-                                                                           "chains_lmp"]
-    assert [j.name for j in with_dependencies(jobs, ["eval_gcbc", "train_lmp"])] == ["collect_play", "train_lmp",
-                                                                                      "train_gcbc", "eval_gcbc"]
+    assert sorted(j.name for j in with_dependencies(jobs, ["chains_lmp"])) == ["chains_lmp", "collect_play",
+                                                                                 "eval_lmp", "train_lmp"]
+    assert sorted(j.name for j in with_dependencies(jobs, ["eval_gcbc", "train_lmp"])) == [
+        "collect_play", "eval_gcbc", "train_gcbc", "train_lmp"]
     with pytest.raises(ValueError, match=r"unknown jobs \['train_lmpp'\]"):
         with_dependencies(jobs, ["train_lmpp"])
 

@@ -78,7 +78,9 @@ class Study:
                  *[f"train_lmp_{m:g}min" for m in reversed(p.ablation_minutes)], "train_mpc", "train_mtbc",
                  "train_gcbc"]
         trains.sort(key=lambda j: order.index(j.name) if j.name in order else len(order))
-        return jobs + trains + evals
+        # Evaluations ahead of the trainings still to start: a lane that frees runs the evaluation of a finished
+        # training first (lmp's evaluation and chains are the run's critical path), not another bc.
+        return jobs + evals + trains
 
     def _train(self, name: str, policy: str, data: str, task: str | None = None, minutes: float | None = None,
                extra: list[str] | None = None, batch: int | None = None, steps: int | None = None) -> Job:
