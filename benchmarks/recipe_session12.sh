@@ -24,3 +24,8 @@ T=".venv/bin/python benchmarks/recipe_trials.py --policy lmp --play-root $WORK/d
 $T --set beta=0.2 --name lmp-studyplay-beta0.2 > /dev/null &
 $T --set beta=0.5 --name lmp-studyplay-beta0.5 > /dev/null &
 wait
+S1=".venv/bin/python benchmarks/recipe_trials.py --policy lmp --play-root $WORK/data/play --tasks all --cases 8 \
+  --steps 3000 --batch-size 256 --seed 1 --eval-seed 0 --log $LOG"
+$S1 --set beta=0.05 --name lmp-studyplay-beta0.05-s1 > /dev/null &
+$S1 --set beta=0.5 --name lmp-studyplay-beta0.5-s1 > /dev/null &
+wait

@@ -27,7 +27,9 @@ class LMPConfig(PlayRecipeConfig):
     # Plan recognition reads every this-many-th frame of the window (1: all, the paper's), which keeps the play
     # recipe's windows of up to 200 frames cheap.
     recognition_stride: int = 4
-    beta: float = 0.05  # KL weight, < 1 as in the paper (its 0.01: configs/lmp_paper.json); 0.05 won (eighth session)
+    # KL weight, < 1 as in the paper (its 0.01: configs/lmp_paper.json). 0.5 won on the study's play (twelfth session:
+    # 56.2 / 56.2% against 0.05's 45.8 / 45.1% at 3,000 steps, training seeds 0 / 1; 66.0 against 52.8% at 6,000).
+    beta: float = 0.5
     kl_warmup_steps: int = 0  # beta ramps linearly from 0 over this many optimizer steps
     free_bits: float = 0.0  # nats per window of KL that are not penalised
     # Run-time re-planning period: the paper's 32 (its kappa); 16 = one plan per chunk, what a plan trained at its
