@@ -9,8 +9,29 @@ set -euo pipefail
 WORK=${1:-outputs/reproduce/state12}
 LOG=${2:-outputs/recipe/trials_session12.jsonl}
 export MUJOCO_GL=egl HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1
-# lmp's and gcbc's study jobs and what they need (the play's collection); outputs in $WORK/eval/*.json.
-.venv/bin/lerobot-lfp reproduce --preset state --work "$WORK" --only chains_lmp chains_gcbc
+# lmp's and gcbc's study jobs and what they need (the play's collection), with the code they ran on: commit 7ba5586
+# (lmp's beta then 0.05; today's default is 0.5), from a worktree so its package is the one imported (python -m from
+# that directory). The same as `reproduce --preset state --only chains_lmp chains_gcbc`, which 7ba5586 predates.
+# Outputs in $WORK/eval/*.json.
+WORK=$(realpath -m "$WORK")
+PY=$(realpath .venv/bin/python)
+TREE=$(mktemp -d)/lfp-7ba5586
+git worktree add --detach "$TREE" 7ba5586
+(cd "$TREE" && "$PY" - "$WORK" <<'PYEOF'
+import sys
+from pathlib import Path
+
+from lerobot_lfp.study.jobs import run_jobs
+from lerobot_lfp.study.pipeline import Study
+from lerobot_lfp.study.presets import get_preset
+
+work = Path(sys.argv[1])
+names = {"collect_play", "train_lmp", "train_gcbc", "eval_lmp", "eval_gcbc", "chains_lmp", "chains_gcbc"}
+jobs = [j for j in Study(get_preset("state"), work, work / "report").jobs() if j.name in names]
+run_jobs(jobs, work, 2, {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "TQDM_DISABLE": "1", "PYTHONUNBUFFERED": "1"})
+PYEOF
+)
+git worktree remove --force "$TREE"
 LMP=$WORK/train/lmp/checkpoints/030000/pretrained_model
 for t in push_red_button push_green_button; do
   .venv/bin/python benchmarks/button_trace.py "$LMP" --task $t --cases 6 --split val

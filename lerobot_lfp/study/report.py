@@ -237,8 +237,8 @@ def markdown(s: dict, files: dict[str, str]) -> str:
               "The same policy types trained with the paper's action recipe (absolute poses, one discretized "
               "logistic mixture over all 8 action dims with the gripper, the paper's GRU over whole windows; "
               f"`configs/*_paper.json`), same data and test cases, {_paper_steps(p)} (batch {p['batch_size']}), "
-              "beside this "
-              "project's defaults (relative actions, MSE head, binary gripper head; `results/recipe/`).", "",
+              "beside this project's defaults (relative actions, MSE head, binary gripper head; "
+              "`results/recipe/`).", "",
               "| policy | defaults | paper's recipe | paper (reported) |",
               "|---|---|---|---|"]
         for name in paper_names:
