@@ -193,6 +193,22 @@ def test_mpc_chains_need_goal_state_mpc():
         replace(smoke, mpc_goals=("classifier",))
 
 
+def test_ablation_budgets_are_picked_at_half_and_all_their_steps(tmp_path):
+    """Each smaller play budget saves at half and all of `ablation_steps`; the main budget's point is lmp's own
+    checkpoint at `ablation_steps`, so a preset whose lmp never saves there is refused."""
+    from dataclasses import replace
+
+    from lerobot_lfp.study.pipeline import Study
+
+    preset = get_preset("state")
+    jobs = {j.name: j for j in Study(preset, tmp_path / "work", tmp_path / "out").jobs()}
+    (save,) = [a for a in jobs["train_lmp_30min"].command() if a.startswith("--save_freq=")]
+    assert int(save.split("=")[1]) == preset.ablation_steps // 2
+    assert preset.ablation_steps % preset.save_every["lmp"] == 0
+    with pytest.raises(ValueError, match="ablation_steps 4000 is not a multiple of lmp's save_every 5000"):
+        replace(preset, ablation_steps=4000)
+
+
 def test_state_preset_trains_each_type_at_its_own_batch(tmp_path):
     """lmp and gcbc (one trained step a window) at 256 windows, the ablation's lmp too, and mpc (results/mpc's
     batch); the paper-recipe runs and the demo policies at the preset's common batch."""

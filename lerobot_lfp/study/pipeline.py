@@ -89,8 +89,8 @@ class Study:
         out = self.run_dir(name)
         if steps is None:
             steps = p.ablation_steps if minutes is not None else p.steps[policy]
-        # Each play budget is trained like the main lmp and picked on validation: its own optimum, not a fixed step.
-        save = min(p.save_every["lmp"], steps) if minutes is not None else p.save_every[policy]
+        # Each play budget is picked on validation at half and all of its steps: its own optimum, not a fixed step.
+        save = max(1, steps // 2) if minutes is not None else p.save_every[policy]
 
         def command() -> list[str]:
             args = [*CLI, "train", f"--policy.type={policy}", f"--dataset.repo_id={REPO_IDS[data]}",

@@ -1,5 +1,5 @@
-"""The sizes of one run of the study. `smoke` checks the machinery in CI, `state` is sized for 2 CPU cores (its
-30,000-step play policies put a whole run near 3 h, from the twelfth session's job times), `pixels` for one GPU."""
+"""The sizes of one run of the study. `smoke` checks the machinery in CI, `state` is sized for 2 CPU cores and 2.5 h
+(from the twelfth session's job times), `pixels` for one GPU."""
 
 from __future__ import annotations
 
@@ -85,6 +85,10 @@ class Preset:
     seed: int = 1000
 
     def __post_init__(self):
+        if self.ablation_steps % self.save_every["lmp"]:
+            raise ValueError(f"preset {self.name!r}: ablation_steps {self.ablation_steps} is not a multiple of lmp's "
+                             f"save_every {self.save_every['lmp']} (the ablation's main-budget point is lmp's own "
+                             "checkpoint at ablation_steps)")
         if "mpc" in self.chain_policies and "state" not in self.mpc_goals:
             raise ValueError(f"preset {self.name!r}: chain_policies has 'mpc' but mpc_goals {self.mpc_goals} has no "
                              "'state' (the chains give mpc goal states)")
@@ -114,19 +118,20 @@ PRESETS = {
         name="state", play_minutes=180, episode_minutes=3, demos_per_task=100, random_minutes=60,
         # lmp trains 30,000 steps: its validation success still rose there on 180 min of play (71.5 / 78.5 / 84.0% at
         # 6k / 20k / 30k, results/recipe/, eleventh session). Fair budgets: gcbc as many steps as lmp (they differ
-        # only by the plan); mtbc as many as lmp on half the data (90 min of demos vs 180 of play); each bc 2,000
-        # (its validation trials' budget) on ~5 min of demos, 10x lmp's steps per minute. Four checkpoints each,
+        # only by the plan); mtbc 15,000, lmp's steps per minute of data (167) on its 88 min of demos; each bc 2,000
+        # (its validation trials' budget) on ~5 min of demos, 2.4x lmp's steps per minute. Checkpoints every 5,000,
         # chosen on 6 validation cases a task (108 episodes).
         # mpc: 6,000 steps, the budget of results/mpc (26 min on one core); one checkpoint, nothing to select.
-        steps={"lmp": 30000, "gcbc": 30000, "mtbc": 30000, "bc": 2000, "mpc": 6000},
-        save_every={"lmp": 7500, "gcbc": 7500, "mtbc": 7500, "bc": 500, "mpc": 6000},
-        # The play-budget ablation trains 15,000 steps, its budgets (30, 60 and the main 180 min, the latter from
-        # lmp's own checkpoints up to 15,000) each picked on validation at 7,500 or 15,000; the paper's recipe keeps
-        # the tenth session's 7,500 steps of 64. Job times (twelfth session, results/recipe/README.md): lmp 80 min,
-        # gcbc 14, each paper run 30, each evaluation 9: about 3 h in all, over the issue's 2.5 h.
-        ablation_minutes=(30, 60), ablation_steps=15000, val_episodes_per_task=6, test_episodes_per_task=20,
+        steps={"lmp": 30000, "gcbc": 30000, "mtbc": 15000, "bc": 2000, "mpc": 6000},
+        save_every={"lmp": 5000, "gcbc": 5000, "mtbc": 5000, "bc": 500, "mpc": 6000},
+        # Sized to 2.5 h from the twelfth session's job times (lmp 80 min, gcbc 14, each paper run of 7,500 steps 30,
+        # each evaluation about 9): the play-budget ablation trains 5,000 steps (30 and 60 min of play picked on
+        # validation at 2,500 or 5,000; the main 180 min point is lmp's own 5,000-step checkpoint), the paper's
+        # recipe 5,000 steps of 64, mpc plays 3 test cases a task and 10 chains.
+        ablation_minutes=(30, 60), ablation_steps=5000, val_episodes_per_task=6, test_episodes_per_task=20,
         perturbations=(0.0, 0.1, 0.2, 0.3, 0.4), perturbed_episodes_per_task=10, mpc_goals=("state", "classifier"),
-        paper_recipe_steps=7500, chain_policies=("lmp", "gcbc", "mtbc", "mpc"),
+        paper_recipe_steps=5000, chain_policies=("lmp", "gcbc", "mtbc", "mpc"), mpc_test_episodes_per_task=3,
+        mpc_test_chains=10,
         # lmp and gcbc train one step of each window (loss_step_position="start"): 256 windows, their trials' batch;
         # mpc 256, the batch of results/mpc's 6,000 steps.
         batch_sizes={"lmp": 256, "gcbc": 256, "mpc": 256},
