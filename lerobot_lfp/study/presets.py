@@ -75,7 +75,7 @@ class Preset:
     # Evaluated on chains of five goals (CALVIN's); "mpc" (goal states) where `mpc_goals` has "state".
     chain_policies: tuple[str, ...] = ("lmp", "gcbc", "mtbc")
     test_chains: int = 100
-    mpc_test_chains: int = 20  # mpc plans tens of ms a control step: the first 20 of the same test chains
+    mpc_test_chains: int = 20  # mpc plans tens of ms a control step: the first ones of the same test chains
     # Planning from play (`mpc`, trained on the same play): "state" plans toward the goal states, "classifier" toward
     # success classifiers fitted from `goal_examples` examples per task (train-split cases). Each plans for tens of
     # ms a control step, so it is scored on the first `mpc_test_episodes_per_task` of the same test cases.
@@ -121,19 +121,19 @@ PRESETS = {
         # only by the plan); mtbc 15,000, lmp's steps per minute of data (167) on its 88 min of demos; each bc 2,000
         # (its validation trials' budget) on ~5 min of demos, 2.4x lmp's steps per minute. Checkpoints every 5,000,
         # chosen on 6 validation cases a task (108 episodes).
-        # mpc: 6,000 steps, the budget of results/mpc (26 min on one core); one checkpoint, nothing to select.
+        # mpc (not run by this preset, below): 6,000 steps, the budget of results/mpc (26 min on one core).
         steps={"lmp": 30000, "gcbc": 30000, "mtbc": 15000, "bc": 2000, "mpc": 6000},
         save_every={"lmp": 5000, "gcbc": 5000, "mtbc": 5000, "bc": 500, "mpc": 6000},
-        # Sized to 2.5 h from the twelfth session's job times (lmp 80 min, gcbc 14, each paper run of 7,500 steps 30,
-        # each evaluation about 9): the play-budget ablation trains 5,000 steps (30 and 60 min of play picked on
-        # validation at 2,500 or 5,000; the main 180 min point is lmp's own 5,000-step checkpoint), the paper's
-        # recipe 5,000 steps of 64, mpc plays 3 test cases a task and 10 chains.
+        # Sized to 2.5 h from the twelfth and thirteenth sessions' job times (lmp 60-80 min, gcbc 14, a paper-recipe
+        # run of 5,000 steps 36, an evaluation 7-10): the play-budget ablation trains 5,000 steps (30 and 60 min of
+        # play picked on validation at 2,500 or 5,000; the main 180 min point is lmp's own 5,000-step checkpoint),
+        # the paper's recipe only lmp (5,000 steps of 64), perturbed starts at 0.2 and 0.4 m, and no mpc (its
+        # training, planning evaluations and chains, about 50 min of a core: results/mpc, or the `smoke` preset).
         ablation_minutes=(30, 60), ablation_steps=5000, val_episodes_per_task=6, test_episodes_per_task=20,
-        perturbations=(0.0, 0.1, 0.2, 0.3, 0.4), perturbed_episodes_per_task=10, mpc_goals=("state", "classifier"),
-        paper_recipe_steps=5000, chain_policies=("lmp", "gcbc", "mtbc", "mpc"), mpc_test_episodes_per_task=3,
-        mpc_test_chains=10,
+        perturbations=(0.0, 0.2, 0.4), perturbed_episodes_per_task=10, paper_recipe_policies=("lmp",),
+        paper_recipe_steps=5000,
         # lmp and gcbc train one step of each window (loss_step_position="start"): 256 windows, their trials' batch;
-        # mpc 256, the batch of results/mpc's 6,000 steps.
+        # mpc (when a preset names it) 256, the batch of results/mpc's 6,000 steps.
         batch_sizes={"lmp": 256, "gcbc": 256, "mpc": 256},
     ),
     "pixels": Preset(
