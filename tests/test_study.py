@@ -210,8 +210,8 @@ def test_ablation_budgets_are_picked_at_half_and_all_their_steps(tmp_path):
 
 
 def test_state_preset_trains_each_type_at_its_own_batch(tmp_path):
-    """lmp and gcbc (one trained step a window) at 256 windows, the ablation's lmp too, and mpc (results/mpc's
-    batch); the paper-recipe runs and the demo policies at the preset's common batch."""
+    """lmp and gcbc (one trained step a window) at 256 windows, the ablation's lmp too; the paper-recipe run and the
+    demo policies at the preset's common batch."""
     from lerobot_lfp.study.pipeline import Study
 
     preset = get_preset("state")
@@ -222,8 +222,8 @@ def test_state_preset_trains_each_type_at_its_own_batch(tmp_path):
         return int(arg.split("=")[1])
 
     assert preset.batch_sizes == {"lmp": 256, "gcbc": 256, "mpc": 256} and preset.batch_size == 64
-    assert [batch(n) for n in ("train_lmp", "train_gcbc", "train_lmp_30min", "train_mpc")] == [256] * 4
-    assert [batch(n) for n in ("train_lmp_paper", "train_gcbc_paper", "train_mtbc")] == [64] * 3
+    assert [batch(n) for n in ("train_lmp", "train_gcbc", "train_lmp_30min")] == [256] * 3
+    assert [batch(n) for n in ("train_lmp_paper", "train_mtbc")] == [64] * 2
 
 
 def test_state_preset_gives_each_run_its_own_step_budget(tmp_path):
@@ -240,7 +240,7 @@ def test_state_preset_gives_each_run_its_own_step_budget(tmp_path):
         return int(arg.split("=")[1])
 
     assert preset.paper_recipe_steps is not None and preset.paper_recipe_steps != preset.steps["lmp"]
-    assert [steps(n) for n in ("train_lmp_paper", "train_gcbc_paper")] == [preset.paper_recipe_steps] * 2
+    assert [steps(n) for n in by_name if n.startswith("train_") and n.endswith("_paper")] == [preset.paper_recipe_steps]
     assert [steps(n) for n in ("train_lmp_30min", "train_lmp_60min")] == [preset.ablation_steps] * 2
     assert [steps(n) for n in ("train_lmp", "train_gcbc", "train_mtbc")] == [preset.steps[t] for t in
                                                                              ("lmp", "gcbc", "mtbc")]
