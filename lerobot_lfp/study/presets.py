@@ -118,11 +118,12 @@ PRESETS = {
         name="state", play_minutes=180, episode_minutes=3, demos_per_task=100, random_minutes=60,
         # lmp trains 30,000 steps: its validation success still rose there on 180 min of play (71.5 / 78.5 / 84.0% at
         # 6k / 20k / 30k, results/recipe/, eleventh session). Fair budgets: gcbc as many steps as lmp (they differ
-        # only by the plan); mtbc 15,000, lmp's steps per minute of data (167) on its 88 min of demos; each bc 2,000
-        # (its validation trials' budget) on ~5 min of demos, 2.4x lmp's steps per minute. Checkpoints every 5,000,
-        # chosen on 6 validation cases a task (108 episodes).
+        # only by the plan); mtbc 15,000, lmp's steps per minute of data (167) on its 88 min of demos; each bc 1,000
+        # on ~5 min of demos, 1.2x lmp's steps per minute (2,000, its validation trials' budget, took 58 min of a core
+        # over the 18 tasks in the fourteenth session's run). Checkpoints every 5,000, chosen on 6 validation cases a
+        # task (108 episodes).
         # mpc (not run by this preset, below): 6,000 steps, the budget of results/mpc (26 min on one core).
-        steps={"lmp": 30000, "gcbc": 30000, "mtbc": 15000, "bc": 2000, "mpc": 6000},
+        steps={"lmp": 30000, "gcbc": 30000, "mtbc": 15000, "bc": 1000, "mpc": 6000},
         save_every={"lmp": 5000, "gcbc": 5000, "mtbc": 5000, "bc": 500, "mpc": 6000},
         # Sized to 2.5 h from the twelfth and thirteenth sessions' job times (lmp 60-80 min, gcbc 14, a paper-recipe
         # run of 5,000 steps 36, an evaluation 7-10): the play-budget ablation trains 5,000 steps (30 and 60 min of
