@@ -1,5 +1,7 @@
 """The four policy types on real play / demo datasets: losses, masking, overfitting, save/load, bad input."""
 
+import json
+
 import numpy as np
 import pytest
 import torch
@@ -606,3 +608,35 @@ def test_goal_ignore_hides_the_named_parts_of_the_goal_in_training_and_at_run_ti
         _policy(kind, play_root, "t/play", goal_ignore=["wrist_"])
     with pytest.raises(ValueError, match="hides parts of the goal, which mtbc has not"):
         _policy("mtbc", play_root, "t/play", goal_ignore=["ee_"])
+
+
+@pytest.mark.parametrize("kind", ["gcbc", "lmp"])
+def test_the_play_recipe_hides_the_desks_lights_from_the_goal_and_config_json_says_so(kind, play_root, tmp_path):
+    """goal_ignore's default (None) becomes the desk's lights on the playground's state, written into the config so
+    a saved policy names it; the run-time action then ignores the goal's lights, and an explicit [] keeps them."""
+    from lerobot_lfp.envs.scene import STATE_INDEX
+
+    torch.manual_seed(0)
+    policy, ds = _policy(kind, play_root, "t/play")
+    assert type(policy.config)().goal_ignore is None
+    assert policy.config.goal_ignore == ["light_"]
+    policy.eval()
+    pre, _ = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
+    goal = ds[40]["observation.state"][None].clone()
+    toggled = goal.clone()
+    toggled[0, STATE_INDEX["light_red"]] = 1.0 - toggled[0, STATE_INDEX["light_red"]]
+
+    def chunk_for(p, g):
+        p.reset()
+        obs = {"observation.state": ds[5]["observation.state"][None], "task": ["play"],
+               "observation.robot_state": {"goal_state": g}}
+        torch.manual_seed(1)
+        return p.predict_action_chunk(pre(obs))
+
+    torch.testing.assert_close(chunk_for(policy, toggled), chunk_for(policy, goal))
+    policy.save_pretrained(tmp_path)
+    assert json.loads((tmp_path / "config.json").read_text())["goal_ignore"] == ["light_"]
+    seeing, _ = _policy(kind, play_root, "t/play", goal_ignore=[])
+    seeing.eval()
+    assert seeing.config.goal_ignore == []
+    assert not torch.allclose(chunk_for(seeing, toggled), chunk_for(seeing, goal))

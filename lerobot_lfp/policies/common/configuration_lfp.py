@@ -358,6 +358,12 @@ class PlayRecipeConfig(RecipeConfig):
     short_window_share: float = 0.5
     loss_steps: int = 1
     loss_step_position: str = "start"
+    # Fifteenth session (results/recipe/): with the lights in the goal the play policies pressed 0 of 60 button test
+    # cases. A light toggles once per press, so its standardised goal - state change is about 8 where a hand's is
+    # about 1, and it sent the hand away from the button; hidden, lmp pressed 24 of 24 validation cases. None hides
+    # the desk's lights (`state_names.DESK_GOAL_IGNORE`) when observation.state names them and nothing otherwise; the
+    # policy writes the list it used back here when it is built, so config.json names it.
+    goal_ignore: list[str] | None = None
 
 
 @dataclass

@@ -39,7 +39,7 @@ from lerobot_lfp.policies.common.logistic_mixture import (
     sample,
 )
 from lerobot_lfp.policies.common.processor_lfp import EE_POSE
-from lerobot_lfp.policies.common.state_names import state_name_index, state_names
+from lerobot_lfp.policies.common.state_names import default_goal_ignore, state_name_index, state_names
 from lerobot_lfp.policies.common.task_index import task_indices
 
 
@@ -282,6 +282,8 @@ class LfpPolicy(PreTrainedPolicy):
         if self.net.use_difference and config.standardise_goal_difference:  # set by the first training batch
             self.register_buffer("difference_scale", torch.zeros(config.state_dim))
         keep = None  # goal_keep, (D,): 1 where the goal passes its value, 0 where goal_ignore hides it
+        if config.goal_ignore is None:  # the play recipe's default, made explicit so config.json names it
+            config.goal_ignore = default_goal_ignore(config, dataset_meta)
         if config.goal_ignore:
             if not (self.use_goal or self.use_plan):
                 raise ValueError(f"goal_ignore={config.goal_ignore} hides parts of the goal, which {self.name} has not")

@@ -28,6 +28,21 @@ def state_names(config, dataset_meta=None) -> list[str]:
     return list(names)
 
 
+# What goal_ignore=None hides (the play policies' default): the desk's lights, whose toggles dwarf the goal - state
+# input (PlayRecipeConfig.goal_ignore).
+DESK_GOAL_IGNORE = ("light_",)
+
+
+def default_goal_ignore(config, dataset_meta=None) -> list[str]:
+    """goal_ignore=None's list: the DESK_GOAL_IGNORE prefixes that name parts of observation.state (none when the
+    state's parts have no names)."""
+    try:
+        names = state_names(config, dataset_meta)
+    except ValueError:
+        return []
+    return [p for p in DESK_GOAL_IGNORE if any(n.startswith(p) for n in names)]
+
+
 def state_name_index(names: list[str], prefixes: list[str], field: str) -> Tensor:
     """The indices of the parts whose names start with one of `prefixes` (config field `field`); every prefix must
     match a part."""
