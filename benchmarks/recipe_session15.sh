@@ -1,7 +1,7 @@
 #!/bin/bash
 # The fifteenth session's measurements (results/recipe/README.md, "Fifteenth session"): the button goal probe on the
 # fourteenth session's lmp, then lmp and gcbc on the study's play at 6,000 steps with and without the desk's lights
-# in the goal, 8 validation cases a task. About 1 h on 2 cores (two trials at a time).
+# in the goal, 8 validation cases a task, and the standardisation floor. About 1.3 h on 2 cores (two trials at a time).
 #
 #   bash benchmarks/recipe_session15.sh <study work dir with data/play, e.g. outputs/reproduce/state14> \
 #       [lmp checkpoint to probe, default <work>/train/lmp/checkpoints/030000/pretrained_model] \
@@ -28,3 +28,7 @@ trial baseline_defaults lmp 'goal_ignore=[]' &  # the defaults before this sessi
 trial gcbc_ignore_light gcbc 'goal_ignore=["light_"]' &
 wait
 trial gcbc_baseline_defaults gcbc 'goal_ignore=[]'
+# After the study: the goal - state standardisation's floor (default 0.05) with the lights hidden (the new default).
+trial floor_0.2 lmp difference_scale_floor=0.2 &
+trial floor_0.5 lmp difference_scale_floor=0.5 &
+wait
