@@ -119,6 +119,28 @@ def test_report_only_rewrites_the_report_from_finished_jobs(smoke, subprocess_en
     (out / "NOTES.md").unlink()
 
 
+def test_the_analysis_is_redone_after_lmp_is_evaluated_again(smoke):
+    """analysis.json (coverage, lmp's latent map) is reused while it is newer than lmp's evaluation; a rerun of lmp's
+    jobs in the same work dir (a new checkpoint picked) makes it map the latents again."""
+    import os
+
+    from lerobot_lfp.study.analysis import analyse
+    from lerobot_lfp.study.pipeline import Study
+
+    base, _, _ = smoke
+    work = base / "work"
+    study = Study(get_preset("smoke"), work, base / "results")
+    cache, lmp_eval = work / "analysis.json", work / "eval" / "lmp.json"
+    fresh = json.loads(cache.read_text())
+    cache.write_text(json.dumps({**fresh, "marker": "cached"}) + "\n")
+    assert analyse(study)["marker"] == "cached"
+    later = cache.stat().st_mtime + 10
+    os.utime(lmp_eval, (later, later))
+    redone = analyse(study)
+    assert "marker" not in redone and "marker" not in json.loads(cache.read_text())
+    assert redone["latents"]["checkpoint"] == json.loads(lmp_eval.read_text())[0]["checkpoint"]
+
+
 def test_sigterm_stops_the_study_with_its_jobs(tmp_path, bin_dir, subprocess_env):
     """`kill` on a running study ends it as Ctrl-C does: the running job and its worker processes are gone and the
     study's wall time so far is kept. (Collection's pool workers also exit once their parent dies, so this checks

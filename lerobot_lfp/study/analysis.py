@@ -14,9 +14,10 @@ def _windows(study, kind: str, kappa_low: int = 16, kappa_high: int = 32):
 
 
 def analyse(study) -> dict:
-    """Coverage curves and the t-SNE of plan latents; cached in <work>/analysis.json."""
+    """Coverage curves and the t-SNE of plan latents; cached in <work>/analysis.json while it is newer than lmp's
+    evaluation (a rerun of lmp's jobs in the same work dir picks a new checkpoint, whose latents it maps again)."""
     path = study.work / "analysis.json"
-    if path.exists():
+    if path.exists() and path.stat().st_mtime >= study.eval_out("lmp").stat().st_mtime:
         return json.loads(path.read_text())
     from lerobot_lfp.evaluation.runner import load_policy
     from lerobot_lfp.study.coverage import compare, coverage_curve, demo_reset_seconds
