@@ -3,7 +3,8 @@ the goal edited (lights as at the start, buttons at rest, the light's change shr
 horizontal approach to the cap, its lowest height there and the success.
 
 Why: the fourteenth session's play policies press 0 of 60 button test cases while doing 83% of the other tasks;
-`button_trace.py` shows where the hand goes, this shows which goal dimensions send it there. Usage:
+`button_trace.py` shows where the hand goes, this shows which goal dimensions send it there (`goal_dims_probe.py`
+counts only the successes, with goal parts set to the start's, on any task). Usage:
 
     .venv/bin/python benchmarks/button_goal_probe.py <checkpoint> --task push_red_button --cases 6 \
         [--probes "as is,lights unchanged"]
@@ -11,18 +12,19 @@ Why: the fourteenth session's play policies press 0 of 60 button test cases whil
 
 from __future__ import annotations
 
-import argparse
+import sys
 from collections.abc import Callable
+from pathlib import Path
 
-import mujoco
 import numpy as np
-import torch
-from lerobot.utils.random_utils import set_seed
 
-from lerobot_lfp.envs.scene import BUTTONS, STATE_INDEX
-from lerobot_lfp.evaluation.runner import load_policy, policy_action, task_rollout_env
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-BUTTON_TASKS = tuple(f"push_{b}_button" for b in BUTTONS)
+from button_trace import button_arguments, button_rollouts, start_case  # noqa: E402
+
+from lerobot_lfp.envs.scene import BUTTONS, STATE_INDEX  # noqa: E402
+from lerobot_lfp.evaluation.runner import policy_action  # noqa: E402
+
 BUTTON_DIMS = [STATE_INDEX[f"button_{b}"] for b in BUTTONS]
 LIGHT_DIMS = [STATE_INDEX[f"light_{b}"] for b in BUTTONS]
 BUTTON_AT_REST = -0.001  # a released button's joint position (its mean over play)
@@ -59,33 +61,20 @@ PROBES: dict[str, GoalEdit] = {
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("checkpoint")
-    ap.add_argument("--task", default="push_red_button", choices=BUTTON_TASKS)
-    ap.add_argument("--cases", type=int, default=6)
-    ap.add_argument("--split", default="val")
+    ap = button_arguments(__doc__.split("\n\n")[0])
     ap.add_argument("--probes", default=",".join(PROBES), help=f"comma-separated, of {list(PROBES)}")
     args = ap.parse_args()
     names = [n.strip() for n in args.probes.split(",")]
     unknown = [n for n in names if n not in PROBES]
     if unknown:
         ap.error(f"unknown probes {unknown}; expected some of {list(PROBES)}")
-    torch.set_num_threads(1)
-    loaded = load_policy(args.checkpoint, device="cpu")
-    cfg, venv, env_pre, env_post = task_rollout_env(loaded, args.task, 1, args.split)
-    env = venv.envs[0].unwrapped
-    color = args.task.split("_")[1]
+    loaded, cfg, venv, env, env_pre, env_post = button_rollouts(args.checkpoint, args.task, args.split)
     print("| goal shown | pressed | closest to the cap (xy, cm), each case | lowest hand z over the cap, each case |\n"
           "|---|---|---|---|")
     for name in names:
         edit, wins, closest, lowest = PROBES[name], 0, [], []
         for seed in range(args.cases):
-            set_seed(0)
-            loaded.policy.reset()
-            obs, _ = venv.reset(seed=[seed])
-            scene = env.scene
-            mujoco.mj_forward(scene.model, scene.data)
-            cap = scene.geom_pos(scene.model.geom(f"button_{color}_cap").id).copy()
+            obs, scene, cap = start_case(loaded, venv, env, args.task, seed)
             goal, start = obs["robot_state"]["goal_state"][0].copy(), obs["agent_pos"][0].copy()
             near, low = np.inf, np.inf
             for _ in range(cfg.episode_length):
