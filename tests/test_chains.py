@@ -12,8 +12,10 @@ from test_evaluation import ReplayPolicy, _identity_loaded
 
 from lerobot_lfp.envs.chains import CHAIN_LENGTH, chain_case, chain_seed
 from lerobot_lfp.envs.configuration_playground import PlaygroundEnvConfig
+from lerobot_lfp.envs.desk_parts import changed_parts, side_effects, task_part
 from lerobot_lfp.envs.playground_env import PlaygroundEnv
-from lerobot_lfp.envs.tasks import TASKS
+from lerobot_lfp.envs.scene import STATE_INDEX, STATE_NAMES
+from lerobot_lfp.envs.tasks import TASKS, snapshot
 from lerobot_lfp.envs.test_cases import case_seed
 from lerobot_lfp.evaluation.chains import chain_report, evaluate_chains
 
@@ -55,6 +57,46 @@ def test_the_env_hands_over_each_goal_when_its_oracle_fires_and_the_experts_acti
     assert terminated and info["is_success"] and info["chain_length"] == CHAIN_LENGTH
     assert sum(rewards) == CHAIN_LENGTH and [t for t, r in enumerate(rewards, 1) if r] == list(ends)
     env.close()
+
+
+def test_each_subtask_starts_with_an_empty_gripper_and_its_goal_changes_only_its_own_part():
+    """The expert ends each subtask as the play operator ends a behaviour (a held block set down where it is), and a
+    task whose expert run moves another part of the desk is not drawn: each goal is one task done, as a single-task
+    case's goal is. Checked by replaying the expert's actions in the env (the state each subtask's expert starts
+    from is the one after the tidy-up)."""
+    env = PlaygroundEnv(task="chain", cameras=(), split="val", episode_steps=1500)
+    tidied = 0
+    for seed in range(6):
+        env.reset(seed=seed)
+        case = env.chain_case
+        assert case.tidy_steps[0] == 0
+        for k, actions in enumerate(case.expert_actions):
+            for t, action in enumerate(actions):
+                if t == case.tidy_steps[k]:
+                    assert not snapshot(env.scene).block.held, (seed, k, case.tasks)
+                    assert not side_effects(env.scene.observation_state(), case.goal_states[k], case.tasks[k]), \
+                        (seed, k, case.tasks)
+                assert env.chain_done == k  # the tidy-up does not finish the next subtask early
+                env.step(action)
+            tidied += case.tidy_steps[k] > 0
+        assert env.chain_done == CHAIN_LENGTH
+    assert tidied > 0  # the check above ran after some tidy-ups, not only at chain starts
+    env.close()
+
+
+def test_side_effects_are_the_parts_a_goal_changes_besides_its_tasks_own():
+    before = np.zeros(len(STATE_NAMES))
+    before[STATE_INDEX["block_qw"]] = 1.0
+    after = before.copy()
+    after[STATE_INDEX["light_red"]] = 1.0
+    after[STATE_INDEX["block_x"]] = 0.05
+    after[STATE_INDEX["drawer"]] = 0.005  # under a centimetre: unchanged
+    assert changed_parts(before, after) == {"light_red", "block"}
+    assert side_effects(before, after, "push_red_button") == {"block"}
+    assert side_effects(before, after, "grasp_lift") == {"light_red"}
+    assert task_part("close_sliding") == "door" and task_part("open_drawer") == "drawer"
+    with pytest.raises(ValueError, match="unknown task 'push_button'"):
+        task_part("push_button")
 
 
 def test_a_subtask_that_runs_out_of_steps_ends_the_chain():

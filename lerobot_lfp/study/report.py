@@ -302,8 +302,10 @@ def markdown(s: dict, files: dict[str, str]) -> str:
         n_chains = " or ".join(str(n) for n in counts) + (" (the first ones; see the table)" if len(counts) > 1 else "")
         L += ["", "## Chains of five goals (CALVIN's protocol)", "", f"![chains]({files['chains']})", "",
               f"{n_chains} seeded test chains (`envs/chains.py`): five different tasks whose preconditions hold in "
-              "turn, each goal the scripted expert's state after that subtask, the next goal given once the current "
-              f"oracle fires, at most {p['episode_length']} steps per subtask. Average length: the mean number of "
+              "turn, each goal the scripted expert's state when that subtask's oracle fired (between subtasks the "
+              "expert sets a block it holds down and no goal changes a part besides its own task's), the next goal "
+              f"given once the current oracle fires, at most {p['episode_length']} steps per subtask. Average length: "
+              "the mean number of "
               "tasks done in a row (95% t-interval).", "",
               "| policy | chains | average length | >= 1 | >= 2 | >= 3 | >= 4 | 5 |",
               "|---|---|---|---|---|---|---|---|"]
