@@ -22,14 +22,13 @@ from __future__ import annotations
 import argparse
 import json
 
-import mujoco
 import numpy as np
 import torch
 from lerobot.utils.random_utils import set_seed
 
 from lerobot_lfp.envs.chains import CHAIN_LENGTH, chain_case
-from lerobot_lfp.envs.initial_state import ARM_START, SETTLE_STEPS
-from lerobot_lfp.envs.scene import STATE_NAMES, top_down_quat
+from lerobot_lfp.envs.initial_state import ARM_START, place_arm
+from lerobot_lfp.envs.scene import STATE_NAMES
 from lerobot_lfp.evaluation.runner import load_policy, policy_action, task_rollout_env
 
 OBJECT_PARTS = ("block_", "door", "drawer", "button_")
@@ -73,23 +72,6 @@ def run_chain(loaded, venv, env, env_pre, env_post, seed: int, match_goals: bool
     return done + [False] * (CHAIN_LENGTH - len(done))
 
 
-def home_arm(scene, controller) -> None:
-    """Move the arm to the single-task cases' nominal start (gripper open) and let the scene settle."""
-    m, d = scene.model, scene.data
-    q = controller.solve(ARM_START, top_down_quat(0.0), scene.joint_command.copy(), iterations=60)
-    d.qpos[scene.arm_qpos] = q
-    d.qpos[scene.finger_qpos] = 0.04
-    d.qvel[:] = 0.0
-    scene.joint_command[:] = q
-    d.ctrl[scene.arm_ctrl] = q
-    d.ctrl[scene.finger_ctrl] = 0.04
-    mujoco.mj_forward(m, d)
-    for _ in range(SETTLE_STEPS):
-        mujoco.mj_step(m, d, controller.substeps)
-    d.qvel[:] = 0.0
-    mujoco.mj_forward(m, d)
-
-
 def run_from_expert(loaded, venv, env, env_pre, env_post, seed: int, k: int, steps: int, home: bool = False) -> bool:
     """Subtask k of chain `seed` alone, from the scene the expert left after subtask k - 1 (`home`: with the arm
     moved to its nominal start)."""
@@ -100,7 +82,7 @@ def run_from_expert(loaded, venv, env, env_pre, env_post, seed: int, k: int, ste
     if k > 0:
         env.scene.set_state(case.goal_scenes[k - 1])
         if home:
-            home_arm(env.scene, env.controller)
+            place_arm(env.scene, env.controller, ARM_START, 0.0)
         env.controller.reset()
         env.chain_done = k
         env._give_subtask(k)

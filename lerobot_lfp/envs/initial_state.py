@@ -104,9 +104,17 @@ def apply_scene(scene: Scene, controller: EndEffectorController, params: dict,
     scene.apply_lamp_colors()
     start = perturbed_start(rng, np.asarray(params["arm_pos"]), perturbation)
     scene.joint_command[:] = scene.home_qpos[scene.arm_qpos]
-    q = controller.solve(start, top_down_quat(params["arm_yaw"]), scene.joint_command.copy(), iterations=60)
+    place_arm(scene, controller, start, params["arm_yaw"])
+
+
+def place_arm(scene: Scene, controller: EndEffectorController, pos: np.ndarray, yaw: float) -> None:
+    """Put the tool centre at `pos`, pointing down at `yaw`, with the gripper open (the IK starts from the scene's
+    joint command), then settle the scene."""
+    m, d = scene.model, scene.data
+    q = controller.solve(pos, top_down_quat(yaw), scene.joint_command.copy(), iterations=60)
     d.qpos[scene.arm_qpos] = q
     d.qpos[scene.finger_qpos] = 0.04
+    d.qvel[:] = 0.0
     scene.joint_command[:] = q
     d.ctrl[scene.arm_ctrl] = q
     d.ctrl[scene.finger_ctrl] = 0.04
