@@ -12,9 +12,9 @@ with an empty gripper. Those steps count towards the next subtask's 300 (the env
 oracle fires). And each goal changes only its own subtask's part of the desk (the block, the door, the drawer or one
 light) beyond that, as every single-task case's goal does: a task whose expert run also moves another part (a drawer
 pushed on the way) is not drawn there, and the next candidate is tried from the same scene. Before the sixteenth
-session the expert stopped at each oracle and carried a block it held into the next subtask: 46% of the later goals
-changed a part besides their own, lmp reached 52% of those against 72% of the others, and mtbc, which sees no goal,
-did not differ (`benchmarks/chain_handovers.py`).
+session the expert stopped at each oracle and carried a block it held into the next subtask: 57% of the later goals
+of the 100 test chains changed a part besides their own, lmp reached 52% of those against 72% of the others, and
+mtbc, which sees no goal, did not lose on them (`benchmarks/chain_handovers.py`).
 
 Cases are cached per (split, index) in the process: the validation of several checkpoints replays the same chains.
 """
@@ -49,7 +49,7 @@ class ChainCase:
     seed: int
     initial: SceneState  # the start scene
     tasks: tuple[str, ...]  # the five subtasks, in order
-    goal_scenes: tuple[SceneState, ...]  # the scene when the expert finished each subtask (renders its goal images)
+    goal_scenes: tuple[SceneState, ...]  # the scene when each subtask's oracle fired (renders its goal images)
     goal_states: tuple[np.ndarray, ...]  # observation.state at those moments
     expert_steps: tuple[int, ...]
     expert_actions: tuple[np.ndarray, ...]  # (T_k, 8) per subtask: replayed from `initial`, they finish the chain
