@@ -29,11 +29,11 @@ import numpy as np
 
 from lerobot_lfp.envs.controller import EndEffectorController
 from lerobot_lfp.envs.desk_parts import side_effects
-from lerobot_lfp.envs.expert import Style, Waypoint, WaypointFollower, expert_plan, set_down_waypoints
+from lerobot_lfp.envs.expert import Style, Waypoint, WaypointFollower, set_down_waypoints
 from lerobot_lfp.envs.initial_state import apply_scene, sample_scene
 from lerobot_lfp.envs.scene import Scene, SceneState
 from lerobot_lfp.envs.tasks import TASKS, Snapshot, achieved, in_shelf, snapshot
-from lerobot_lfp.envs.test_cases import SPLIT_SEED_OFFSET, current_yaw
+from lerobot_lfp.envs.test_cases import SPLIT_SEED_OFFSET, current_yaw, follow_expert
 
 CHAIN_LENGTH = 5
 CHAIN_SEED_OFFSET = 5_000_000  # above every single-task case seed (< 2.1M)
@@ -134,15 +134,9 @@ def _next_subtask(scene: Scene, controller: EndEffectorController, options: list
         task = options[int(i)]
         if any(achieved(task, handover, s) for s in tidy_snapshots):
             continue
-        follower = WaypointFollower(expert_plan(task, scene, rng), scene.tcp_pos, current_yaw(scene), 0.0)
-        actions = []
-        for _ in range(budget):
-            actions.append(follower.action(scene))
-            controller.step(actions[-1])
-            if achieved(task, handover, snapshot(scene)):
-                if not side_effects(before, scene.observation_state(), task):
-                    return task, actions, follower
-                break
+        ok, actions, follower = follow_expert(scene, controller, task, rng, budget, start=handover)
+        if ok and not side_effects(before, scene.observation_state(), task):
+            return task, actions, follower
         saved.restore(scene)
     return None
 

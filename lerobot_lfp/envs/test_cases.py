@@ -16,7 +16,7 @@ from lerobot_lfp.envs.controller import EndEffectorController
 from lerobot_lfp.envs.expert import WaypointFollower, expert_plan
 from lerobot_lfp.envs.initial_state import apply_scene, sample_scene
 from lerobot_lfp.envs.scene import Scene, SceneState
-from lerobot_lfp.envs.tasks import TASKS, achieved, check_task_name, snapshot
+from lerobot_lfp.envs.tasks import TASKS, Snapshot, achieved, check_task_name, snapshot
 
 # "train" seeds the expert demos, so no demo starts from a test or validation scene.
 SPLIT_SEED_OFFSET = {"test": 0, "val": 1_000_003, "train": 2_000_029}
@@ -51,16 +51,23 @@ def current_yaw(scene: Scene) -> float:
 def run_expert(scene: Scene, controller: EndEffectorController, task: str, rng: np.random.Generator,
                max_steps: int = EXPERT_MAX_STEPS) -> tuple[bool, np.ndarray]:
     """Run the scripted expert from the current scene until the oracle fires; (success, actions)."""
-    start = snapshot(scene)
+    ok, actions, _ = follow_expert(scene, controller, task, rng, max_steps)
+    return ok, np.asarray(actions)
+
+
+def follow_expert(scene: Scene, controller: EndEffectorController, task: str, rng: np.random.Generator,
+                  max_steps: int = EXPERT_MAX_STEPS, start: Snapshot | None = None):
+    """`run_expert` with the oracle judged from `start` (default: the scene now) and the expert's follower
+    returned too, so a caller can carry on with the rest of its plan: (success, actions as a list, follower)."""
+    start = snapshot(scene) if start is None else start
     follower = WaypointFollower(expert_plan(task, scene, rng), scene.tcp_pos, current_yaw(scene), 0.0)
     actions = []
     for _ in range(max_steps):
-        a = follower.action(scene)
-        controller.step(a)
-        actions.append(a)
+        actions.append(follower.action(scene))
+        controller.step(actions[-1])
         if achieved(task, start, snapshot(scene)):
-            return True, np.asarray(actions)
-    return False, np.asarray(actions)
+            return True, actions, follower
+    return False, actions, follower
 
 
 def make_test_case(scene: Scene, controller: EndEffectorController, task: str, index: int,
