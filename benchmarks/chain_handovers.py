@@ -12,7 +12,8 @@ chains. The play operator ends every grasp by setting the block down; the chain'
 the next subtask was at times a button pressed with the block in hand, which play never shows. CALVIN's chains give
 no task but a placement while a block is held (its tasks' `grasped: 0` conditions). Usage:
 
-    .venv/bin/python benchmarks/chain_handovers.py --chains 100 --split test [--eval outputs/.../chains_lmp.json]
+    .venv/bin/python benchmarks/chain_handovers.py --chains 100 --split test [--single-tasks 10] \\
+        [--eval <chains_*.json> ...]
 """
 
 from __future__ import annotations
@@ -45,6 +46,24 @@ def handovers(n_chains: int, split: str) -> list[dict]:
     return rows
 
 
+def single_task_side_effects(per_task: int, split: str) -> tuple[int, int]:
+    """(goals, goals with side effects) over the first `per_task` single-task cases of every task."""
+    from lerobot_lfp.envs.controller import EndEffectorController
+    from lerobot_lfp.envs.tasks import TASKS
+    from lerobot_lfp.envs.test_cases import make_test_case
+
+    scene = Scene()
+    controller = EndEffectorController(scene)
+    hits = n = 0
+    for task in TASKS:
+        for i in range(per_task):
+            case = make_test_case(scene, controller, task, i, split)
+            scene.set_state(case.initial)
+            hits += bool(side_effects(scene.observation_state(), case.goal_state, task))
+            n += 1
+    return n, hits
+
+
 def share(hits: int, n: int) -> str:
     return f"{hits} / {n} ({100 * hits / n:.0f}%)" if n else "0 / 0"
 
@@ -53,7 +72,9 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--chains", type=int, default=100)
     ap.add_argument("--split", default="test")
-    ap.add_argument("--eval", default=None, help="a chain evaluation's JSON: its lengths are scored by handover")
+    ap.add_argument("--eval", nargs="*", default=[], help="chain evaluations' JSON: their lengths scored by handover")
+    ap.add_argument("--single-tasks", type=int, default=0, metavar="N",
+                    help="also count the side effects of the goals of N single-task cases a task (same split)")
     args = ap.parse_args()
     rows = handovers(args.chains, args.split)
     held = [r for r in rows if r["held"]]
@@ -66,12 +87,18 @@ def main() -> None:
     print("- side effects: " + "; ".join(f"{k} {n}" for k, n in kinds.most_common()))
     by_previous = Counter(r["previous"] for r in held)
     print("- held after: " + "; ".join(f"{t} {n}" for t, n in by_previous.most_common()))
-    if args.eval:
-        data = json.load(open(args.eval))
+    mix = Counter(t for i in range(args.chains) for t in chain_case(i, args.split).tasks)
+    print(f"- tasks over the {sum(mix.values())} subtasks: " + "; ".join(f"{t} {n}" for t, n in mix.most_common()))
+    if args.single_tasks:
+        n, hits = single_task_side_effects(args.single_tasks, args.split)
+        print(f"- single-task goals ({args.single_tasks} a task) that change a part besides their own: "
+              f"{share(hits, n)}")
+    for path in args.eval:
+        data = json.load(open(path))
         lengths = (data.get("chains") or data)["lengths"]
         if len(lengths) < args.chains:
-            raise ValueError(f"{args.eval} has {len(lengths)} chains; --chains is {args.chains}")
-        print(f"\n{args.eval}: subtasks 2-{CHAIN_LENGTH} the policy reached, done / reached\n")
+            raise ValueError(f"{path} has {len(lengths)} chains; --chains is {args.chains}")
+        print(f"\n{path}: subtasks 2-{CHAIN_LENGTH} the policy reached, done / reached\n")
         print("| handover | done / reached |\n|---|---|")
         for name, keep in (("the expert held the block", lambda r: r["held"]),
                            ("the hand was empty", lambda r: not r["held"]),
