@@ -230,8 +230,9 @@ def test_action_chunk_targets_are_the_next_actions_from_the_current_pose(kind, p
 
 @pytest.mark.parametrize("network", ["rnn", "mlp"])
 def test_select_action_executes_n_action_steps_of_each_chunk(network, play_root):
+    # the deterministic MSE head (lmp's), so the executed actions can be compared with the chunk
     policy, ds = _policy("gcbc", play_root, "t/play", chunk_size=4, n_action_steps=3, policy_network=network,
-                         loss_step_position="uniform",
+                         loss_step_position="uniform", action_head="mse",
                          goal_state_difference=network == "mlp", standardise_goal_difference=network == "mlp")
     pre, _ = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
     obs = {"observation.state": ds[5]["observation.state"][None],
@@ -446,7 +447,7 @@ def test_velocity_frames_feed_the_motion_and_train_only_steps_with_k_frames_befo
     """velocity_frames=k: the scale is the batch's RMS k-frame change; steps < k leave the loss; at run time the
     network sees s(t) - s(t - k) (zero at an episode's first step), and a saved policy keeps its scale."""
     k = 2
-    policy, ds = _policy("gcbc", play_root, "t/play", policy_network=network,
+    policy, ds = _policy("gcbc", play_root, "t/play", policy_network=network, action_head="mse",
                          loss_step_position="uniform", velocity_frames=k, kappa_low=19,
                          velocity_dims=8 if network == "rnn" else 0, kappa_high=32,
                          loss_steps=0, goal_state_difference=True)
@@ -500,7 +501,7 @@ def test_standard_relative_targets_are_offsets_over_a_fitted_scale(play_root, tm
     from lerobot_lfp.policies.common.modeling_lfp import STANDARD_CODEC_SCALE
     from lerobot_lfp.policies.common.processor_lfp import EE_POSE
 
-    policy, ds = _policy("gcbc", play_root, "t/play", relative_targets="standard", kappa_high=32)
+    policy, ds = _policy("gcbc", play_root, "t/play", relative_targets="standard", action_head="mse", kappa_high=32)
     batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
     with pytest.warns(UserWarning, match="target_scale was never fitted"):
         policy._target_scale()
