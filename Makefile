@@ -22,18 +22,13 @@ demo: $(STAMP)
 	$(BIN)/lerobot-lfp collect play --minutes 2 --episode-minutes 1 --seed 0 --root outputs/demo/play --resume
 	$(BIN)/lerobot-lfp render --out outputs/demo
 
-# Two pytest workers (pytest-xdist), each taking a whole test file at a time: the suite is mostly single-threaded
-# subprocesses, so two workers use both cores; `--dist loadfile` keeps a module's fixtures (the smoke study) in one
-# worker. `make test PYTEST_ARGS=-q` runs it in one process.
-PYTEST_ARGS ?= -q -n 2 --dist loadfile
-
 test: $(STAMP)
-	$(BIN)/python -m pytest $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -q
 
 # The same suite against LeRobot 0.6.x on Python 3.13, in a Debian 13 root that .ci/lerobot-0.6.sh builds once
 # (debootstrap, then pip; cached in ~/.cache/lerobot_lfp/lerobot-0.6). Needs root: chroot and bind mounts.
 test-lerobot-0.6:
-	.ci/lerobot-0.6.sh python -m pytest $(PYTEST_ARGS)
+	.ci/lerobot-0.6.sh python -m pytest -q
 
 lint: $(STAMP)
 	$(BIN)/ruff check lerobot_lfp lerobot_policy_lfp tests benchmarks

@@ -534,8 +534,9 @@ def test_standardised_goal_difference_is_divided_by_its_fitted_rms(play_root, tm
     """standardise_goal_difference: the first training batch fits goal - state's RMS per dimension over the trained
     steps whose goal is less than short_kappa_high steps ahead (floored); the network then sees the difference over
     it, at training and at run time; it is saved."""
-    policy, ds = _policy("gcbc", play_root, "t/play", policy_network="mlp", kappa_high=32, loss_steps=1,
-                         loss_step_position="start", standardise_goal_difference=True, short_kappa_high=25)
+    policy, ds = _policy("gcbc", play_root, "t/play", policy_network="mlp", action_head="mse", kappa_high=32,
+                         loss_steps=1, loss_step_position="start", standardise_goal_difference=True,
+                         short_kappa_high=25)
     batch = _normalized(policy, ds, _windows(ds, policy.config, 4))
     kappa = torch.tensor([17, 20, 26, 32])
     batch["action_is_pad"] = torch.arange(33)[None, :] >= kappa[:, None]
