@@ -150,9 +150,8 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     # Continuous head: a deterministic MSE head, the paper's PixelCNN++-style discretized logistic mixture, or
     # "gmm", a mixture of `gmm_components` diagonal Gaussians over each whole chunk (robomimic's GMM head; at run
     # time `action_sampling` "mode" takes the likeliest component's mean, "sample" draws a component by weight).
-    # The defaults (relative, binary gripper, MSE) won the validation trials of results/recipe/ for lmp (gcbc
-    # takes "gmm", which won its own); bc and mtbc default to absolute actions, which won theirs.
-    # configs/*_paper.json keep the paper's.
+    # The defaults (relative, binary gripper, MSE) won the validation trials of results/recipe/ for lmp and
+    # gcbc; bc and mtbc default to absolute actions, which won theirs. configs/*_paper.json keep the paper's.
     action_head: str = "mse"
     num_mixtures: int = 10
     num_bins: int = 256
@@ -334,8 +333,7 @@ class RecipeConfig(LfpConfig):
 
 @dataclass
 class PlayRecipeConfig(RecipeConfig):
-    """Base of the play policies (lmp, gcbc), so the two differ only by the plan and gcbc's action head (GCBCConfig);
-    not registered itself.
+    """Base of the play policies (lmp, gcbc), so the two differ only by the plan; not registered itself.
 
     On top of RecipeConfig, what the play trials of results/recipe/ chose on validation cases: the network fed
     goal - state, trained on steps at least 16 steps before their goal (session 2's head-to-head); windows bounded
