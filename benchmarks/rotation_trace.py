@@ -1,7 +1,7 @@
 """What a policy does on a rotation's seeded cases, phase by phase, against the expert's grasp.
 
 Per case: success, steps; the step the gripper first closes, the hand's yaw then against the expert's grasp yaw
-(`expert.grasp_yaw` from the case's start: the fingers must close across the block's short sides), the hand's
+(`expert.rotate_grasp_yaw` from the case's start: the fingers must close across the block's short sides), the hand's
 distance from the block then; whether the block was ever held and lifted; the most it turned (signed, degrees; the
 oracle wants > 60 in the task's direction with the tilt changed < 30) and the tilt's change at that moment, and the
 most it turned while the tilt was within the oracle's bound; how often the gripper command flipped. It separates a
@@ -18,7 +18,7 @@ import numpy as np
 import torch
 from lerobot.utils.random_utils import set_seed
 
-from lerobot_lfp.envs.expert import YAW_MAX, YAW_MIN, grasp_yaw
+from lerobot_lfp.envs.expert import rotate_grasp_yaw
 from lerobot_lfp.envs.tasks import ROTATE_MAX_TILT, snapshot, yaw_change
 from lerobot_lfp.envs.test_cases import current_yaw
 from lerobot_lfp.evaluation.runner import load_policy, policy_action, task_rollout_env
@@ -46,8 +46,7 @@ def main() -> None:
         loaded.policy.reset()
         obs, _ = venv.reset(seed=[seed])
         start = snapshot(scene)
-        lo, hi = (YAW_MIN, YAW_MAX - np.pi / 2) if sign > 0 else (YAW_MIN + np.pi / 2, YAW_MAX)
-        expert_yaw = grasp_yaw(scene, prefer=(lo + hi) / 2, lo=lo, hi=hi)
+        expert_yaw = rotate_grasp_yaw(scene, sign)
         close_step = close_yaw = close_dist = None
         held = lifted = False
         turned, tilt_then, level, flips, last_grip, win, steps = 0.0, 0.0, 0.0, 0, None, False, 0

@@ -230,7 +230,7 @@ def test_action_chunk_targets_are_the_next_actions_from_the_current_pose(kind, p
 
 @pytest.mark.parametrize("network", ["rnn", "mlp"])
 def test_select_action_executes_n_action_steps_of_each_chunk(network, play_root):
-    # the deterministic MSE head (lmp's), so the executed actions can be compared with the chunk
+    # the deterministic MSE head (the play default), so the executed actions can be compared with the chunk
     policy, ds = _policy("gcbc", play_root, "t/play", chunk_size=4, n_action_steps=3, policy_network=network,
                          loss_step_position="uniform", action_head="mse",
                          goal_state_difference=network == "mlp", standardise_goal_difference=network == "mlp")

@@ -162,10 +162,15 @@ def set_down_waypoints(scene: Scene, style: Style, target: np.ndarray, yaw: floa
             Waypoint(down, yaw, 0.0, v, settle=2), Waypoint(over, yaw, 0.0, v)]
 
 
+def rotate_grasp_yaw(scene: Scene, direction: float, angle: float = np.pi / 2) -> float:
+    """The grasp yaw of `skill_rotate`: one that leaves the wrist room to turn by `angle` in `direction`."""
+    lo, hi = (YAW_MIN, YAW_MAX - angle) if direction > 0 else (YAW_MIN + angle, YAW_MAX)
+    return grasp_yaw(scene, prefer=(lo + hi) / 2, lo=lo, hi=hi)
+
+
 def skill_rotate(scene: Scene, style: Style, direction: float, angle: float = np.pi / 2) -> list[Waypoint]:
     """Grasp, lift a little, turn the block by `angle` (counter-clockwise for direction +1), set down."""
-    lo, hi = (YAW_MIN, YAW_MAX - angle) if direction > 0 else (YAW_MIN + angle, YAW_MAX)
-    yaw = grasp_yaw(scene, prefer=(lo + hi) / 2, lo=lo, hi=hi)
+    yaw = rotate_grasp_yaw(scene, direction, angle)
     b = scene.block_pos
     wps = _grasp_waypoints(scene, style, yaw, b[2] + 0.03)
     up = wps[-1].pos
