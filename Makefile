@@ -27,8 +27,9 @@ test: $(STAMP)
 
 # The same suite against LeRobot 0.6.x on Python 3.13, in a Debian 13 root that .ci/lerobot-0.6.sh builds once
 # (debootstrap, then pip; cached in ~/.cache/lerobot_lfp/lerobot-0.6). Needs root: chroot and bind mounts.
+# PYTEST_ARGS picks tests or their order (.ci/run starts with tests/test_study.py).
 test-lerobot-0.6:
-	.ci/lerobot-0.6.sh python -m pytest -q
+	.ci/lerobot-0.6.sh python -m pytest -q $(PYTEST_ARGS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check lerobot_lfp lerobot_policy_lfp tests benchmarks

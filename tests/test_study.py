@@ -22,7 +22,8 @@ def smoke(tmp_path_factory, bin_dir, subprocess_env):
     base = tmp_path_factory.mktemp("smoke")
     cmd = [str(bin_dir / "lerobot-lfp"), "reproduce", "--preset", "smoke", "--out", str(base / "results"),
            "--work", str(base / "work")]
-    r = subprocess.run(cmd, env=subprocess_env, capture_output=True, text=True, timeout=1500)
+    # 2,700 s: in CI it runs beside the other LeRobot's suite (786 s with the machine to itself)
+    r = subprocess.run(cmd, env=subprocess_env, capture_output=True, text=True, timeout=2700)
     assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
     return base, cmd, r
 

@@ -1,0 +1,25 @@
+#!/bin/bash
+# The eighteenth session's trials (results/recipe/README.md, "Eighteenth session"): lmp with the hand's orientation
+# hidden from the goal (the goal's gripper quaternion and arm joints zeroed, beside the lights the default already
+# hides), against today's defaults, on the study's play at 6,000 steps of 256 windows, 8 validation cases a task.
+# The rotation traces (rotation_trace.py) show the hand closing pre-turned towards the goal's yaw; this asks whether
+# the goal's hand orientation is what pulls it. Two trials at a time, about 20 min each pair on 2 cores.
+#
+#   bash benchmarks/recipe_session18.sh <study work dir with data/play, e.g. outputs/reproduce/state18> \
+#       [log, default outputs/recipe/trials_session18.jsonl]
+set -euo pipefail
+WORK=${1:?the study work dir (its data/play is the trials play)}
+LOG=${2:-outputs/recipe/trials_session18.jsonl}
+export MUJOCO_GL=egl HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1
+PY=.venv/bin/python
+mkdir -p "$(dirname "$LOG")"
+trial() {  # name, policy, seed, then --set fields
+  local name=$1 policy=$2 seed=$3
+  shift 3
+  $PY benchmarks/recipe_trials.py --policy "$policy" --play-root "$WORK/data/play" --tasks all --cases 8 \
+    --steps 6000 --batch-size 256 --seed "$seed" --eval-seed 0 --val-at 3000 "$@" --name "$name" --log "$LOG"
+}
+HIDE_HAND_YAW=(--set 'goal_ignore=["light_","ee_q","joint"]')
+trial lmp_default_s0 lmp 0 &
+trial lmp_hide_hand_orientation_s0 lmp 0 "${HIDE_HAND_YAW[@]}" &
+wait
