@@ -14,10 +14,7 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-import torch
-from lerobot.utils.random_utils import set_seed
-
-from lerobot_lfp.evaluation.runner import load_policy, policy_action, task_rollout_env
+from trace_rollout import Rollouts
 
 
 def main() -> None:
@@ -27,25 +24,18 @@ def main() -> None:
     ap.add_argument("--cases", type=int, default=20)
     ap.add_argument("--split", default="test")
     args = ap.parse_args()
-    torch.set_num_threads(1)
-    loaded = load_policy(args.checkpoint, device="cpu")
-    cfg, venv, env_pre, env_post = task_rollout_env(loaded, args.task, 1, args.split)
-    scene = venv.envs[0].unwrapped.scene
+    ro = Rollouts.open(args.checkpoint, args.task, args.split)
     wins = 0
     for seed in range(args.cases):
-        set_seed(0)
-        loaded.policy.reset()
-        obs, _ = venv.reset(seed=[seed])
+        obs = ro.reset(seed)
         goal = obs["robot_state"]["goal_state"][0][:3].copy()
-        hands, commands, win = [], [], False
-        for _ in range(cfg.episode_length):
-            hands.append(scene.observation_state()[:3].copy())
-            action = policy_action(loaded, venv, obs, env_pre, env_post)
+        hands, commands = [], []
+
+        def on_action(_step: int, _obs: dict, action: np.ndarray, hands=hands, commands=commands) -> None:
+            hands.append(ro.scene.observation_state()[:3].copy())
             commands.append(action[0].copy())
-            obs, reward, terminated, truncated, _ = venv.step(action)
-            if terminated[0] or truncated[0]:
-                win = bool(reward[0] > 0)
-                break
+
+        win, _ = ro.run(obs, on_action)
         hands, commands = np.array(hands), np.array(commands)
         d = np.linalg.norm(hands - goal, axis=1)
         i = int(d.argmin())

@@ -3,7 +3,8 @@
 # hidden from the goal (the goal's gripper quaternion and arm joints zeroed, beside the lights the default already
 # hides), against today's defaults, on the study's play at 6,000 steps of 256 windows, 8 validation cases a task.
 # The rotation traces (rotation_trace.py) show the hand closing pre-turned towards the goal's yaw; this asks whether
-# the goal's hand orientation is what pulls it. Two trials at a time, about 20 min each pair on 2 cores.
+# the goal's hand orientation is what pulls it. Each trained policy is saved under outputs/recipe/session18/<name>
+# (for rotation_trace.py). Two trials at a time, about 20 min each pair on 2 cores (1 h).
 #
 #   bash benchmarks/recipe_session18.sh <study work dir with data/play, e.g. outputs/reproduce/state18> \
 #       [log, default outputs/recipe/trials_session18.jsonl]
@@ -17,9 +18,17 @@ trial() {  # name, policy, seed, then --set fields
   local name=$1 policy=$2 seed=$3
   shift 3
   $PY benchmarks/recipe_trials.py --policy "$policy" --play-root "$WORK/data/play" --tasks all --cases 8 \
-    --steps 6000 --batch-size 256 --seed "$seed" --eval-seed 0 --val-at 3000 "$@" --name "$name" --log "$LOG"
+    --steps 6000 --batch-size 256 --seed "$seed" --eval-seed 0 --val-at 3000 "$@" --name "$name" --log "$LOG" \
+    --save "outputs/recipe/session18/$name"
 }
-HIDE_HAND_YAW=(--set 'goal_ignore=["light_","ee_q","joint"]')
+HIDE_ORIENTATION=(--set 'goal_ignore=["light_","ee_q","joint"]')  # the hand's quaternion and the 7 arm joints
+HIDE_YAW=(--set 'goal_ignore=["light_","ee_qx","ee_qy","joint7"]')  # only what carries the top-down hand's yaw
 trial lmp_default_s0 lmp 0 &
-trial lmp_hide_hand_orientation_s0 lmp 0 "${HIDE_HAND_YAW[@]}" &
+trial lmp_hide_hand_orientation_s0 lmp 0 "${HIDE_ORIENTATION[@]}" &
+wait
+trial lmp_hide_hand_yaw_s0 lmp 0 "${HIDE_YAW[@]}" &
+trial lmp_default_s1 lmp 1 &
+wait
+trial lmp_hide_hand_yaw_s1 lmp 1 "${HIDE_YAW[@]}" &
+trial lmp_default_s2 lmp 2 &
 wait

@@ -15,13 +15,11 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-import torch
-from lerobot.utils.random_utils import set_seed
+from trace_rollout import Rollouts
 
 from lerobot_lfp.envs.expert import rotate_grasp_yaw
 from lerobot_lfp.envs.tasks import ROTATE_MAX_TILT, snapshot, yaw_change
 from lerobot_lfp.envs.test_cases import current_yaw
-from lerobot_lfp.evaluation.runner import load_policy, policy_action, task_rollout_env
 
 
 def wrapped_degrees(a: float) -> float:
@@ -35,51 +33,47 @@ def main() -> None:
     ap.add_argument("--cases", type=int, default=8)
     ap.add_argument("--split", default="val")
     args = ap.parse_args()
-    torch.set_num_threads(1)
     sign = 1.0 if args.task == "rotate_left" else -1.0
-    loaded = load_policy(args.checkpoint, device="cpu")
-    cfg, venv, env_pre, env_post = task_rollout_env(loaded, args.task, 1, args.split)
-    scene = venv.envs[0].unwrapped.scene
+    ro = Rollouts.open(args.checkpoint, args.task, args.split)
+    scene = ro.scene
     wins, rows = 0, []
     for seed in range(args.cases):
-        set_seed(0)
-        loaded.policy.reset()
-        obs, _ = venv.reset(seed=[seed])
+        obs = ro.reset(seed)
         start = snapshot(scene)
         expert_yaw = rotate_grasp_yaw(scene, sign)
-        close_step = close_yaw = close_dist = None
-        held = lifted = False
-        turned, tilt_then, level, flips, last_grip, win, steps = 0.0, 0.0, 0.0, 0, None, False, 0
-        for steps in range(1, cfg.episode_length + 1):
-            action = policy_action(loaded, venv, obs, env_pre, env_post)
+        t = {"close_step": None, "close_yaw": None, "close_dist": None, "held": False, "lifted": False,
+             "turned": 0.0, "tilt_then": 0.0, "level": 0.0, "flips": 0, "last_grip": None}
+
+        def on_action(step: int, _obs: dict, action: np.ndarray, t=t) -> None:
             grip = float(action[0, -1]) > 0.5
-            if last_grip is not None and grip != last_grip:
-                flips += 1
-            if grip and close_step is None:
-                close_step, close_yaw = steps, current_yaw(scene)
-                close_dist = float(np.linalg.norm(scene.tcp_pos[:2] - scene.block_pos[:2]))
-            last_grip = grip
-            obs, reward, terminated, truncated, _ = venv.step(action)
-            if terminated[0] or truncated[0]:  # the vector env has already reset the scene for the next episode
-                win = bool(reward[0] > 0)
-                break
+            if t["last_grip"] is not None and grip != t["last_grip"]:
+                t["flips"] += 1
+            if grip and t["close_step"] is None:
+                t["close_step"], t["close_yaw"] = step, current_yaw(scene)
+                t["close_dist"] = float(np.linalg.norm(scene.tcp_pos[:2] - scene.block_pos[:2]))
+            t["last_grip"] = grip
+
+        def on_step(_step: int, t=t, start=start) -> None:
             now = snapshot(scene)
-            held |= now.block.held
-            lifted |= now.block.held and now.block.pos[2] - start.block.pos[2] > 0.01
+            t["held"] |= now.block.held
+            t["lifted"] |= now.block.held and now.block.pos[2] - start.block.pos[2] > 0.01
             change = sign * yaw_change(start.block, now.block)
             tilt = abs(now.block.tilt - start.block.tilt)
-            if change > turned:
-                turned, tilt_then = change, tilt
+            if change > t["turned"]:
+                t["turned"], t["tilt_then"] = change, tilt
             if tilt < ROTATE_MAX_TILT:
-                level = max(level, change)
+                t["level"] = max(t["level"], change)
+
+        win, steps = ro.run(obs, on_action, on_step)
         wins += win
-        off = None if close_yaw is None else wrapped_degrees(close_yaw - expert_yaw)
-        rows.append((win, held, lifted, turned))
-        print(f"case {seed}: success={win} steps={steps} block_tilt={start.block.tilt:.0f} first_close={close_step} "
-              f"yaw_off_expert={None if off is None else round(off, 1)} dist_at_close="
-              f"{None if close_dist is None else round(close_dist, 3)} held={held} lifted={lifted} "
-              f"max_turn={turned:.0f} tilt_change_then={tilt_then:.0f} max_level_turn={level:.0f} "
-              f"grip_flips={flips}", flush=True)
+        off = None if t["close_yaw"] is None else wrapped_degrees(t["close_yaw"] - expert_yaw)
+        rows.append((win, t["held"], t["lifted"], t["turned"]))
+        dist = t["close_dist"]
+        print(f"case {seed}: success={win} steps={steps} block_tilt={start.block.tilt:.0f} "
+              f"first_close={t['close_step']} yaw_off_expert={None if off is None else round(off, 1)} dist_at_close="
+              f"{None if dist is None else round(dist, 3)} held={t['held']} lifted={t['lifted']} "
+              f"max_turn={t['turned']:.0f} tilt_change_then={t['tilt_then']:.0f} max_level_turn={t['level']:.0f} "
+              f"grip_flips={t['flips']}", flush=True)
     rows = np.array(rows, dtype=float)
     print(f"{args.task}: {wins}/{args.cases} {args.split} cases solved; held {int(rows[:, 1].sum())}, lifted "
           f"{int(rows[:, 2].sum())}, mean max turn {rows[:, 3].mean():.0f} deg")

@@ -1,0 +1,63 @@
+"""The rollout loop the trace scripts share (reach_trace.py, rotation_trace.py): one seeded case at a time, one env,
+the policy's own pre- and post-processors, with hooks that see each command and each step's scene.
+
+Why one place: a probe that reads the scene after the step that ends an episode sees the next episode's scene (the
+vector env resets on that step), and each copy of the loop had to know it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from lerobot.utils.random_utils import set_seed
+
+from lerobot_lfp.evaluation.runner import load_policy, policy_action, task_rollout_env
+
+
+@dataclass
+class Rollouts:
+    """A checkpoint and one env on a task's seeded cases."""
+
+    loaded: Any
+    cfg: Any
+    venv: Any
+    env_pre: Any
+    env_post: Any
+
+    @property
+    def scene(self):
+        return self.venv.envs[0].unwrapped.scene
+
+    @classmethod
+    def open(cls, checkpoint: str, task: str, split: str) -> Rollouts:
+        torch.set_num_threads(1)
+        loaded = load_policy(checkpoint, device="cpu")
+        return cls(loaded, *task_rollout_env(loaded, task, 1, split))
+
+    def reset(self, seed: int) -> dict:
+        """Case `seed`'s start (the policy reset, torch seeded as the evaluation seeds it)."""
+        set_seed(0)
+        self.loaded.policy.reset()
+        obs, _ = self.venv.reset(seed=[seed])
+        return obs
+
+    def run(self, obs: dict, on_action: Callable[[int, dict, np.ndarray], None] | None = None,
+            on_step: Callable[[int], None] | None = None) -> tuple[bool, int]:
+        """Roll the case out from `obs` to its end: (success, steps). `on_action(step, obs, action)` sees each
+        command before it is sent; `on_step(step)` runs after each step that did not end the episode (the scene is
+        still this case's)."""
+        step = 0
+        for step in range(1, self.cfg.episode_length + 1):
+            action = policy_action(self.loaded, self.venv, obs, self.env_pre, self.env_post)
+            if on_action is not None:
+                on_action(step, obs, action)
+            obs, reward, terminated, truncated, _ = self.venv.step(action)
+            if terminated[0] or truncated[0]:
+                return bool(reward[0] > 0), step
+            if on_step is not None:
+                on_step(step)
+        return False, step
