@@ -1,6 +1,7 @@
 """What a policy does on a rotation's seeded cases, phase by phase, against the expert's grasp.
 
-Per case: success, steps; the step the gripper first closes, the hand's yaw then against the expert's grasp yaw
+Per case: success, steps; the hand's yaw at the start against the expert's grasp yaw (a close between the two is a
+turn not finished); the step the gripper first closes, the hand's yaw then against the expert's grasp yaw
 (`expert.rotate_grasp_yaw` from the case's start: the fingers must close across the block's short sides), the hand's
 distance from the block then; whether the block was ever held and lifted; the most it turned (signed, degrees; the
 oracle wants > 60 in the task's direction with the tilt changed < 30) and the tilt's change at that moment, and the
@@ -41,6 +42,7 @@ def main() -> None:
         obs = ro.reset(seed)
         start = snapshot(scene)
         expert_yaw = rotate_grasp_yaw(scene, sign)
+        start_off = wrapped_degrees(current_yaw(scene) - expert_yaw)
         t = {"close_step": None, "close_yaw": None, "close_dist": None, "held": False, "lifted": False,
              "turned": 0.0, "tilt_then": 0.0, "level": 0.0, "flips": 0, "last_grip": None}
 
@@ -70,7 +72,8 @@ def main() -> None:
         rows.append((win, t["held"], t["lifted"], t["turned"]))
         dist = t["close_dist"]
         print(f"case {seed}: success={win} steps={steps} block_tilt={start.block.tilt:.0f} "
-              f"first_close={t['close_step']} yaw_off_expert={None if off is None else round(off, 1)} dist_at_close="
+              f"start_yaw_off_expert={start_off:.1f} first_close={t['close_step']} "
+              f"yaw_off_expert={None if off is None else round(off, 1)} dist_at_close="
               f"{None if dist is None else round(dist, 3)} held={t['held']} lifted={t['lifted']} "
               f"max_turn={t['turned']:.0f} tilt_change_then={t['tilt_then']:.0f} max_level_turn={t['level']:.0f} "
               f"grip_flips={t['flips']}", flush=True)
