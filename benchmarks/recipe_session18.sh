@@ -32,3 +32,15 @@ wait
 trial lmp_hide_hand_yaw_s1 lmp 1 "${HIDE_YAW[@]}" &
 trial lmp_default_s2 lmp 2 &
 wait
+# gcbc's action head at 15,000 steps (the seventeenth session's mixture won at 6,000 on three seeds and lost at the
+# study's 30,000 on its one run): seed 0, validated at 6,000, 10,000 and 15,000.
+GMM=(action_head=gmm relative_targets=reach continuous_loss_weight=1)
+gcbc15k() {  # name, then --set fields
+  local name=$1
+  shift
+  $PY benchmarks/recipe_trials.py --policy gcbc --play-root "$WORK/data/play" --tasks all --cases 8 \
+    --steps 15000 --batch-size 256 --seed 0 --eval-seed 0 --val-at 6000 10000 "$@" --name "$name" --log "$LOG"
+}
+gcbc15k gcbc_mse_15k_s0 &
+gcbc15k gcbc_gmm5_15k_s0 --set "${GMM[@]}" &
+wait
