@@ -4,7 +4,8 @@
 # hides), against today's defaults, on the study's play at 6,000 steps of 256 windows, 8 validation cases a task.
 # The rotation traces (rotation_trace.py) show the hand closing pre-turned towards the goal's yaw; this asks whether
 # the goal's hand orientation is what pulls it. Each trained policy is saved under outputs/recipe/session18/<name>
-# (for rotation_trace.py). Two trials at a time, about 20 min each pair on 2 cores (1 h).
+# (for rotation_trace.py). Two trials at a time, about 20 min each pair on 2 cores, and gcbc at 15,000 steps
+# (15 min): 1.5 h.
 #
 #   bash benchmarks/recipe_session18.sh <study work dir with data/play, e.g. outputs/reproduce/state18> \
 #       [log, default outputs/recipe/trials_session18.jsonl]
