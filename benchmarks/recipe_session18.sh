@@ -5,7 +5,7 @@
 # The rotation traces (rotation_trace.py) show the hand closing pre-turned towards the goal's yaw; this asks whether
 # the goal's hand orientation is what pulls it. Each trained policy is saved under outputs/recipe/session18/<name>
 # (for rotation_trace.py). Two trials at a time, about 20 min each pair on 2 cores, and gcbc at 15,000 steps
-# (15 min): 1.5 h.
+# (15 min a seed): 1.7 h.
 #
 #   bash benchmarks/recipe_session18.sh <study work dir with data/play, e.g. outputs/reproduce/state18> \
 #       [log, default outputs/recipe/trials_session18.jsonl]
@@ -31,17 +31,19 @@ trial lmp_hide_hand_yaw_s0 lmp 0 "${HIDE_YAW[@]}" &
 trial lmp_default_s1 lmp 1 &
 wait
 trial lmp_hide_hand_yaw_s1 lmp 1 "${HIDE_YAW[@]}" &
-trial lmp_default_s2 lmp 2 &
+trial lmp_hide_hand_orientation_s1 lmp 1 "${HIDE_ORIENTATION[@]}" &
 wait
 # gcbc's action head at 15,000 steps (the seventeenth session's mixture won at 6,000 on three seeds and lost at the
-# study's 30,000 on its one run): seed 0, validated at 6,000, 10,000 and 15,000.
+# study's 30,000 on its one run): seeds 0 and 1, validated at 6,000, 10,000 and 15,000.
 GMM=(action_head=gmm relative_targets=reach continuous_loss_weight=1)
-gcbc15k() {  # name, then --set fields
-  local name=$1
-  shift
+gcbc15k() {  # name, seed, then --set fields
+  local name=$1 seed=$2
+  shift 2
   $PY benchmarks/recipe_trials.py --policy gcbc --play-root "$WORK/data/play" --tasks all --cases 8 \
-    --steps 15000 --batch-size 256 --seed 0 --eval-seed 0 --val-at 6000 10000 "$@" --name "$name" --log "$LOG"
+    --steps 15000 --batch-size 256 --seed "$seed" --eval-seed 0 --val-at 6000 10000 "$@" --name "$name" --log "$LOG"
 }
-gcbc15k gcbc_mse_15k_s0 &
-gcbc15k gcbc_gmm5_15k_s0 --set "${GMM[@]}" &
-wait
+for seed in 0 1; do
+  gcbc15k "gcbc_mse_15k_s$seed" "$seed" &
+  gcbc15k "gcbc_gmm5_15k_s$seed" "$seed" --set "${GMM[@]}" &
+  wait
+done
