@@ -31,7 +31,7 @@ def main() -> None:
         goal = obs["robot_state"]["goal_state"][0][:3].copy()
         hands, commands = [], []
 
-        def on_action(_step: int, _obs: dict, action: np.ndarray, hands=hands, commands=commands) -> None:
+        def on_action(_step: int, action: np.ndarray, hands=hands, commands=commands) -> None:
             hands.append(ro.scene.observation_state()[:3].copy())
             commands.append(action[0].copy())
 

@@ -45,16 +45,16 @@ class Rollouts:
         obs, _ = self.venv.reset(seed=[seed])
         return obs
 
-    def run(self, obs: dict, on_action: Callable[[int, dict, np.ndarray], None] | None = None,
+    def run(self, obs: dict, on_action: Callable[[int, np.ndarray], None] | None = None,
             on_step: Callable[[int], None] | None = None) -> tuple[bool, int]:
-        """Roll the case out from `obs` to its end: (success, steps). `on_action(step, obs, action)` sees each
+        """Roll the case out from `obs` to its end: (success, steps). `on_action(step, action)` sees each
         command before it is sent; `on_step(step)` runs after each step that did not end the episode (the scene is
         still this case's)."""
         step = 0
         for step in range(1, self.cfg.episode_length + 1):
             action = policy_action(self.loaded, self.venv, obs, self.env_pre, self.env_post)
             if on_action is not None:
-                on_action(step, obs, action)
+                on_action(step, action)
             obs, reward, terminated, truncated, _ = self.venv.step(action)
             if terminated[0] or truncated[0]:
                 return bool(reward[0] > 0), step
