@@ -642,3 +642,47 @@ def test_the_play_recipe_hides_the_desks_lights_from_the_goal_and_config_json_sa
     seeing.eval()
     assert seeing.config.goal_ignore == []
     assert not torch.allclose(chunk_for(seeing, toggled), chunk_for(seeing, goal))
+
+
+@pytest.mark.parametrize("kind", ["gcbc", "lmp"])
+def test_continuous_quaternions_sign_a_window_and_the_goal_like_the_current_state(kind, play_root, tmp_path):
+    """continuous_quaternions: a quaternion's sign flipped in a window's later frames or in the goal (q and -q are
+    one rotation) changes neither the preprocessed window nor the run-time action; without it the goal's sign does
+    change the action. The step survives save and load; bad quaternion indices are refused."""
+    from lerobot.processor import PolicyProcessorPipeline
+
+    from lerobot_lfp.envs.scene import STATE_INDEX
+    from lerobot_lfp.policies.common.processor_lfp import ContinuousQuaternionsStep
+
+    block_q = [STATE_INDEX[f"block_q{c}"] for c in "wxyz"]
+    chunks = {}
+    for continuous in (True, False):
+        torch.manual_seed(0)
+        policy, ds = _policy(kind, play_root, "t/play", continuous_quaternions=continuous)
+        policy.eval()
+        pre, _ = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
+        goal = ds[40]["observation.state"][None].clone()
+        flipped = goal.clone()
+        flipped[0, block_q] *= -1
+
+        def chunk_for(g, p=policy, pre=pre, ds=ds):
+            p.reset()
+            obs = {"observation.state": ds[5]["observation.state"][None], "task": ["play"],
+                   "observation.robot_state": {"goal_state": g}}
+            torch.manual_seed(1)
+            return p.predict_action_chunk(pre(obs))
+
+        chunks[continuous] = chunk_for(goal), chunk_for(flipped)
+        if continuous:
+            window = _windows(ds, policy.config, 3)
+            later = {k: v.clone() if isinstance(v, torch.Tensor) else v for k, v in window.items()}
+            later["observation.state"][:, 10:, block_q] *= -1
+            torch.testing.assert_close(pre(later)["observation.state"], pre(window)["observation.state"])
+            pre.save_pretrained(tmp_path)
+            loaded = PolicyProcessorPipeline.from_pretrained(tmp_path, config_filename="policy_preprocessor.json")
+            assert any(isinstance(s, ContinuousQuaternionsStep) for s in loaded.steps)
+            torch.testing.assert_close(loaded(later)["observation.state"], pre(window)["observation.state"])
+    torch.testing.assert_close(*chunks[True])
+    assert not torch.allclose(*chunks[False])
+    with pytest.raises(ValueError, match=r"4 distinct state indices .* got \[18, 18, 19, 20\]"):
+        ContinuousQuaternionsStep([[18, 18, 19, 20]])

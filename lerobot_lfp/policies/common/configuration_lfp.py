@@ -164,6 +164,11 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     gmm_min_std: float = 0.01  # floor of each component's std, in the head's target units (relative: x scale)
     # Weight of the continuous head's loss against the gripper's cross-entropy (1: as they come).
     continuous_loss_weight: float = 1.0
+    # Sign every quaternion of a window's later frames (and of the goal at run time) like the frame before
+    # (`processor_lfp.ContinuousQuaternionsStep`): the playground's w >= 0 flips a block turned past a half turn.
+    # Off here: a type trained on later steps of its windows (bc, mtbc, the paper's GRU) would see signs there that
+    # a run-time state, always w >= 0, never has; the play recipe trains each window's first step only.
+    continuous_quaternions: bool = False
     # Gaussian noise added to the normalised state while training (calvin_agent uses 0.01).
     state_noise_std: float = 0.0
     # Motion: also give the policy network s(t) - s(t - k) at every step, k = `velocity_frames` (0: off), in units of
@@ -364,6 +369,11 @@ class PlayRecipeConfig(RecipeConfig):
     # the desk's lights (`state_names.DESK_GOAL_IGNORE`) when observation.state names them and nothing otherwise; the
     # policy writes the list it used back here when it is built, so config.json names it.
     goal_ignore: list[str] | None = None
+    # Nineteenth session (results/recipe/): the block's quaternion, signed w >= 0, flips sign when the block turns
+    # past a half turn, and a quarter turn's goal - state then reads like three quarters the other way; a quarter of
+    # the rotations' validation cases do. Signed like the current state, lmp rose from 76.0 to 86.8% on two seeds at
+    # 6,000 steps (the rotations 9 to 26 of 32).
+    continuous_quaternions: bool = True
 
 
 @dataclass

@@ -1,10 +1,11 @@
 """Pre/post-processing shared by the lerobot_lfp policies, with LeRobot's standard step names.
 
-The one custom step, `lfp_stack_goal`, turns the playground's goal (which reaches the pipeline as
+The custom steps: `lfp_stack_goal` turns the playground's goal (which reaches the pipeline as
 `observation.robot_state["goal_state"]` and `observation.images.goal_<camera>`, the only forms that survive
 LeRobot 0.4.4's `preprocess_observation`) into a second frame stacked onto `observation.state` and each
 camera. Stacking onto existing keys means the normalizer treats the goal exactly like the current state,
-and survives LeRobot replacing the normalizer's features when fine-tuning.
+and survives LeRobot replacing the normalizer's features when fine-tuning. `lfp_continuous_quaternions`
+(`continuous_quaternions=True`) signs each quaternion of a window's or a stacked goal's later frames like its first.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from lerobot.utils.constants import (
 )
 
 from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
+from lerobot_lfp.policies.common.state_names import state_names
 
 ROBOT_STATE = f"{OBS_STR}.robot_state"
 EE_POSE = f"{OBS_STR}.ee_pose"  # the raw end-effector pose, for relative actions (see action_codec)
@@ -93,13 +95,67 @@ class RawEndEffectorPoseStep(ObservationProcessorStep):
         return features
 
 
+@dataclass
+@ProcessorStepRegistry.register(name="lfp_continuous_quaternions")
+class ContinuousQuaternionsStep(ObservationProcessorStep):
+    """Sign each quaternion of `observation.state`'s frames 1.. (a window, or the goal stacked onto the current
+    state) so that it lies on the same side as the frame before: q and -q are one rotation.
+
+    The playground signs the block's quaternion with w >= 0, so a block turned past a half turn about the vertical
+    swaps the sign of the whole quaternion: a quarter turn to the right then reads, in goal - state, like a
+    three-quarter turn to the left. Signed along the window, goal - state is the short way round; the first frame
+    (the trained step, and the current state at run time) keeps the dataset's sign, so the normalizer's statistics
+    still fit it. `quaternions`: the (w, x, y, z) indices of each quaternion in the state.
+    """
+
+    quaternions: list[list[int]]
+
+    def __post_init__(self) -> None:
+        for q in self.quaternions:
+            if len(q) != 4 or len(set(q)) != 4:
+                raise ValueError(f"each quaternion is 4 distinct state indices (w, x, y, z); got {q}")
+
+    def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
+        state = observation.get(OBS_STATE)
+        if state is None or state.dim() < 3 or not self.quaternions:  # one frame: nothing to sign against
+            return observation
+        state = state.clone()
+        for idx in self.quaternions:
+            q = state[..., idx]  # (..., T, 4)
+            agree = (q[..., 1:, :] * q[..., :-1, :]).sum(-1) >= 0  # each frame against the one before
+            sign = torch.cumprod(torch.where(agree, 1.0, -1.0).to(q.dtype), dim=-1)
+            q[..., 1:, :] = q[..., 1:, :] * sign[..., None]
+            state[..., idx] = q
+        observation[OBS_STATE] = state
+        return observation
+
+    def get_config(self) -> dict[str, Any]:
+        return {"quaternions": self.quaternions}
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
+def state_quaternions(config) -> list[list[int]]:
+    """The (w, x, y, z) indices of each quaternion in observation.state: parts named `<p>qw, <p>qx, <p>qy, <p>qz`
+    (the playground's hand and block); an error when the state's parts have no names."""
+    names = state_names(config)
+    index = {n: i for i, n in enumerate(names)}
+    return [[index[n], *(index[n[:-1] + c] for c in "xyz")] for n in names
+            if n.endswith("qw") and all(n[:-1] + c in index for c in "xyz")]
+
+
 def make_lfp_pre_post_processors(
     config: LfpConfig, dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None,
     raw_ee_pose: bool | None = None,
 ) -> PrePostProcessors:
-    """Rename -> batch -> stack goal [-> raw ee pose] -> device -> normalize; unnormalize -> cpu.
+    """Rename -> batch -> stack goal [-> raw ee pose] [-> continuous quaternions] -> device -> normalize;
+    unnormalize -> cpu.
 
-    LeRobot's step names; the raw ee pose step when `raw_ee_pose` (default: for `action_space="relative"`).
+    LeRobot's step names; the raw ee pose step when `raw_ee_pose` (default: for `action_space="relative"`), the
+    quaternions' step when the config has `continuous_quaternions` set.
     """
     if raw_ee_pose is None:
         raw_ee_pose = config.action_space == "relative"
@@ -109,6 +165,8 @@ def make_lfp_pre_post_processors(
         AddBatchDimensionProcessorStep(),
         StackGoalProcessorStep(),
         *([RawEndEffectorPoseStep()] if raw_ee_pose else []),
+        *([ContinuousQuaternionsStep(state_quaternions(config))] if getattr(config, "continuous_quaternions", False)
+          else []),
         DeviceProcessorStep(device=config.device),
         NormalizerProcessorStep(features=features, norm_map=config.normalization_mapping, stats=dataset_stats,
                                 device=config.device),
