@@ -226,6 +226,9 @@ def main() -> None:
     p.add_argument("--play-root", type=Path, default=None,
                    help="gcbc / lmp: learn from this LeRobot play dataset (e.g. a study's data/play) instead of "
                         "simulating play")
+    p.add_argument("--play-episodes", type=int, default=None,
+                   help="--play-root: learn from its first N episodes only (the study's play-budget ablation: 10 "
+                        "episodes of 3 min for its 30 minutes)")
     p.add_argument("--demo-tasks", default="all",
                    help="--play-from-demos: the tasks whose demos it learns from ('all' or comma-separated)")
     p.add_argument("--tasks", default=None, help="tasks to validate on: 'all' or comma-separated (default: --task)")
@@ -268,6 +271,10 @@ def main() -> None:
         states, actions, _ = demos_of(TASKS if a.demo_tasks == "all" else a.demo_tasks.split(","), a.demos, data_seed)
     elif on_play and a.play_root is not None:
         states, actions = recorded_episodes(a.play_root)
+        if a.play_episodes is not None:
+            if not 1 <= a.play_episodes <= len(states):
+                raise SystemExit(f"--play-episodes {a.play_episodes}: {a.play_root} has {len(states)} episodes")
+            states, actions = states[:a.play_episodes], actions[:a.play_episodes]
     elif on_play:
         states, actions = simulate("play", a.play_minutes, data_seed, noise=a.play_noise,
                                    moving=a.play_noise_moving, clear=a.play_noise_clear)
@@ -311,7 +318,8 @@ def main() -> None:
     row = {"name": a.name, "policy": a.policy, "set": overrides, "steps": a.steps, "batch_size": a.batch_size,
            "ema": a.ema,
            "data": (f"{a.demos} demos of each of {a.demo_tasks} tasks, unlabelled" if on_play and a.play_from_demos else
-                    f"play from {a.play_root}" if on_play and a.play_root is not None else
+                    f"play from {a.play_root}" + (f", its first {a.play_episodes} episodes" if a.play_episodes else "")
+                    if on_play and a.play_root is not None else
                     f"play {a.play_minutes} min" + (f", execution noise {a.play_noise:g} m" if a.play_noise else "")
                     + (f" while moving >= {a.play_noise_moving:g} m/frame" if a.play_noise_moving else "")
                     + (f", clear of contacts {a.play_noise_clear:g} m" if a.play_noise_clear else "")
