@@ -648,11 +648,12 @@ def test_the_play_recipe_hides_the_desks_lights_from_the_goal_and_config_json_sa
 def test_continuous_quaternions_sign_a_window_and_the_goal_like_the_current_state(kind, play_root, tmp_path):
     """continuous_quaternions: a quaternion's sign flipped in a window's later frames or in the goal (q and -q are
     one rotation) changes neither the preprocessed window nor the run-time action; without it the goal's sign does
-    change the action. The step survives save and load; bad quaternion indices are refused."""
+    change the action. The step survives save and load; bad quaternion indices are refused; a state whose parts
+    have no names has no quaternions to sign."""
     from lerobot.processor import PolicyProcessorPipeline
 
     from lerobot_lfp.envs.scene import STATE_INDEX
-    from lerobot_lfp.policies.common.processor_lfp import ContinuousQuaternionsStep
+    from lerobot_lfp.policies.common.processor_lfp import ContinuousQuaternionsStep, state_quaternions
 
     block_q = [STATE_INDEX[f"block_q{c}"] for c in "wxyz"]
     chunks = {}
@@ -686,3 +687,5 @@ def test_continuous_quaternions_sign_a_window_and_the_goal_like_the_current_stat
     assert not torch.allclose(*chunks[False])
     with pytest.raises(ValueError, match=r"4 distinct state indices .* got \[18, 18, 19, 20\]"):
         ContinuousQuaternionsStep([[18, 18, 19, 20]])
+    assert state_quaternions(policy.config) == [[STATE_INDEX[f"{p}q{c}"] for c in "wxyz"] for p in ("ee_", "block_")]
+    assert state_quaternions(type("Unnamed", (), {"state_dim": 5})()) == []  # a state the names do not fit

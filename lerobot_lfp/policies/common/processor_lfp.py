@@ -140,8 +140,12 @@ class ContinuousQuaternionsStep(ObservationProcessorStep):
 
 def state_quaternions(config) -> list[list[int]]:
     """The (w, x, y, z) indices of each quaternion in observation.state: parts named `<p>qw, <p>qx, <p>qy, <p>qz`
-    (the playground's hand and block); an error when the state's parts have no names."""
-    names = state_names(config)
+    (the playground's hand and block); none when the state's parts have no names (not the playground's state), as
+    `goal_ignore`'s default does."""
+    try:
+        names = state_names(config)
+    except ValueError:
+        return []
     index = {n: i for i, n in enumerate(names)}
     return [[index[n], *(index[n[:-1] + c] for c in "xyz")] for n in names
             if n.endswith("qw") and all(n[:-1] + c in index for c in "xyz")]
