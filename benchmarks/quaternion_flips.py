@@ -2,23 +2,27 @@
 
 The playground signs the block's quaternion with w >= 0 and the hand's against the top-down grasp, so a block turned
 past a half turn about the vertical flips every component. Prints, for each rotation task, the seeded cases whose
-goal's block quaternion points the other way from the start's (goal - state then reads as the long way round), and,
-given a play dataset, the sign flips between consecutive frames of one episode. Usage:
+goal's block quaternion points the other way from the start's (goal - state then reads as the long way round);
+given a play dataset, the sign flips between consecutive frames of one episode; given rotation_trace.py outputs,
+how many of their flipped and other cases were solved. Usage:
 
-    .venv/bin/python benchmarks/quaternion_flips.py [--cases 16] [--split val] [--play-root <data/play>]
+    .venv/bin/python benchmarks/quaternion_flips.py [--cases 16] [--split val] [--play-root <data/play>] \
+        [--traces <rotation_trace output> ...]
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 from pathlib import Path
 
-import numpy as np
+from recipe_trials import recorded_episodes
 
 from lerobot_lfp.envs.playground_env import PlaygroundEnv
 from lerobot_lfp.envs.scene import STATE_INDEX
 
 QUATERNIONS = {"block": STATE_INDEX["block_qw"], "hand": STATE_INDEX["ee_qw"]}
+ROTATIONS = ("rotate_left", "rotate_right")
 
 
 def flipped_goal_cases(task: str, cases: int, split: str) -> list[int]:
@@ -35,18 +39,27 @@ def flipped_goal_cases(task: str, cases: int, split: str) -> list[int]:
 
 
 def play_flips(root: Path) -> dict[str, int]:
-    import pandas as pd
-
-    files = sorted((root / "data").glob("*/*.parquet"))
-    if not files:
-        raise FileNotFoundError(f"no parquet files under {root / 'data'}: expected a LeRobot dataset root")
-    df = pd.concat([pd.read_parquet(f, columns=["observation.state", "episode_index"]) for f in files])
-    state, episode = np.stack(df["observation.state"].values), df["episode_index"].to_numpy()
-    same = episode[1:] == episode[:-1]
-    out = {"frames": len(state)}
+    """Frames of the dataset and, per quaternion, its sign flips between consecutive frames of one episode."""
+    states, _ = recorded_episodes(root)
+    out = {"frames": sum(len(s) for s in states)}
     for name, i in QUATERNIONS.items():
-        q = state[:, i:i + 4]
-        out[f"{name} sign flips"] = int((((q[1:] * q[:-1]).sum(1) < 0) & same).sum())
+        out[f"{name} sign flips"] = int(sum(((s[1:, i:i + 4] * s[:-1, i:i + 4]).sum(1) < 0).sum() for s in states))
+    return out
+
+
+def trace_outcomes(path: Path) -> list[tuple[str, int, bool]]:
+    """(task, case, success) of each case in a rotation_trace.py output (one or more tasks, each ending in its
+    summary line)."""
+    out, pending = [], []
+    for line in path.read_text().splitlines():
+        if m := re.match(r"case (\d+): success=(True|False)", line):
+            pending.append((int(m.group(1)), m.group(2) == "True"))
+        elif m := re.match(r"(rotate_left|rotate_right): \d+/\d+", line):
+            out += [(m.group(1), case, win) for case, win in pending]
+            pending = []
+    if pending:
+        raise ValueError(f"{path}: {len(pending)} cases after the last summary line (not a whole rotation_trace "
+                         "output)")
     return out
 
 
@@ -55,13 +68,25 @@ def main() -> None:
     ap.add_argument("--cases", type=int, default=16)
     ap.add_argument("--split", default="val")
     ap.add_argument("--play-root", type=Path, default=None)
+    ap.add_argument("--traces", type=Path, nargs="*", default=[],
+                    help="rotation_trace.py outputs on the same split, cases 0..--cases - 1")
     args = ap.parse_args()
-    for task in ("rotate_left", "rotate_right"):
-        flipped = flipped_goal_cases(task, args.cases, args.split)
-        print(f"{task}: goal's block quaternion flipped in {len(flipped)} of {args.cases} {args.split} cases: "
-              f"{flipped}")
+    flipped = {task: flipped_goal_cases(task, args.cases, args.split) for task in ROTATIONS}
+    for task, cases in flipped.items():
+        print(f"{task}: goal's block quaternion flipped in {len(cases)} of {args.cases} {args.split} cases: {cases}")
     if args.play_root is not None:
         print(f"play {args.play_root}: {play_flips(args.play_root)}")
+    if args.traces:
+        tally = {True: [0, 0], False: [0, 0]}  # flipped? -> [solved, cases]
+        for path in args.traces:
+            for task, case, win in trace_outcomes(path):
+                if case >= args.cases:
+                    raise ValueError(f"{path}: case {case} is beyond --cases {args.cases}")
+                counts = tally[case in flipped[task]]
+                counts[0] += win
+                counts[1] += 1
+        print(f"{len(args.traces)} trace files: flipped cases solved {tally[True][0]} of {tally[True][1]}, "
+              f"the others {tally[False][0]} of {tally[False][1]}")
 
 
 if __name__ == "__main__":
