@@ -61,6 +61,16 @@ def _normalized(policy, ds, batch):
     return pre(batch)
 
 
+def _chunk_for_goal(policy, pre, ds, goal):
+    """The run-time action chunk from frame 5 of the dataset towards `goal` (1, D), the policy reset and torch
+    seeded alike for every call, so two goals' chunks differ only by the goal."""
+    policy.reset()
+    obs = {"observation.state": ds[5]["observation.state"][None], "task": ["play"],
+           "observation.robot_state": {"goal_state": goal}}
+    torch.manual_seed(1)
+    return policy.predict_action_chunk(pre(obs))
+
+
 def test_kl_matches_torch_distributions():
     torch.manual_seed(0)
     mu_q, mu_p = torch.randn(5, 7), torch.randn(5, 7)
@@ -593,11 +603,7 @@ def test_goal_ignore_hides_the_named_parts_of_the_goal_in_training_and_at_run_ti
     goal = ds[40]["observation.state"][None].clone()
 
     def chunk_for(g):
-        policy.reset()
-        obs = {"observation.state": ds[5]["observation.state"][None], "task": ["play"],
-               "observation.robot_state": {"goal_state": g}}
-        torch.manual_seed(1)
-        return policy.predict_action_chunk(pre(obs))
+        return _chunk_for_goal(policy, pre, ds, g)
 
     moved_hand, moved_block = goal.clone(), goal.clone()
     moved_hand[0, hand] += 0.1
@@ -629,11 +635,7 @@ def test_the_play_recipe_hides_the_desks_lights_from_the_goal_and_config_json_sa
     toggled[0, STATE_INDEX["light_red"]] = 1.0 - toggled[0, STATE_INDEX["light_red"]]
 
     def chunk_for(p, g):
-        p.reset()
-        obs = {"observation.state": ds[5]["observation.state"][None], "task": ["play"],
-               "observation.robot_state": {"goal_state": g}}
-        torch.manual_seed(1)
-        return p.predict_action_chunk(pre(obs))
+        return _chunk_for_goal(p, pre, ds, g)
 
     torch.testing.assert_close(chunk_for(policy, toggled), chunk_for(policy, goal))
     policy.save_pretrained(tmp_path)
@@ -666,14 +668,7 @@ def test_continuous_quaternions_sign_a_window_and_the_goal_like_the_current_stat
         flipped = goal.clone()
         flipped[0, block_q] *= -1
 
-        def chunk_for(g, p=policy, pre=pre, ds=ds):
-            p.reset()
-            obs = {"observation.state": ds[5]["observation.state"][None], "task": ["play"],
-                   "observation.robot_state": {"goal_state": g}}
-            torch.manual_seed(1)
-            return p.predict_action_chunk(pre(obs))
-
-        chunks[continuous] = chunk_for(goal), chunk_for(flipped)
+        chunks[continuous] = (_chunk_for_goal(policy, pre, ds, goal), _chunk_for_goal(policy, pre, ds, flipped))
         if continuous:
             window = _windows(ds, policy.config, 3)
             later = {k: v.clone() if isinstance(v, torch.Tensor) else v for k, v in window.items()}
