@@ -38,9 +38,10 @@ class Rollouts:
         loaded = load_policy(checkpoint, device="cpu")
         return cls(loaded, *task_rollout_env(loaded, task, 1, split))
 
-    def reset(self, seed: int) -> dict:
-        """Case `seed`'s start (the policy reset, torch seeded as the evaluation seeds it)."""
-        set_seed(0)
+    def reset(self, seed: int, torch_seed: int = 0) -> dict:
+        """Case `seed`'s start, the policy reset and torch seeded with `torch_seed` (lmp draws its plans: another
+        seed is another draw of the same case)."""
+        set_seed(torch_seed)
         self.loaded.policy.reset()
         obs, _ = self.venv.reset(seed=[seed])
         return obs

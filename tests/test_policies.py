@@ -683,4 +683,87 @@ def test_continuous_quaternions_sign_a_window_and_the_goal_like_the_current_stat
     with pytest.raises(ValueError, match=r"4 distinct state indices .* got \[18, 18, 19, 20\]"):
         ContinuousQuaternionsStep([[18, 18, 19, 20]])
     assert state_quaternions(policy.config) == [[STATE_INDEX[f"{p}q{c}"] for c in "wxyz"] for p in ("ee_", "block_")]
-    assert state_quaternions(type("Unnamed", (), {"state_dim": 5})()) == []  # a state the names do not fit
+    assert state_quaternions(_unnamed_state_config(5)) == []  # a state the names do not fit
+
+
+def _unnamed_state_config(dim: int):
+    """A config stand-in whose observation.state has `dim` parts and no names."""
+    from lerobot.configs.types import FeatureType, PolicyFeature
+
+    return type("Unnamed", (), {"input_features": {"observation.state": PolicyFeature(FeatureType.STATE, (dim,))}})()
+
+
+def test_rotation_matrix_columns_are_the_rotation_matrix_and_sign_free():
+    from scipy.spatial.transform import Rotation
+
+    from lerobot_lfp.policies.common.processor_lfp import rotation_matrix_columns
+
+    q = torch.randn(7, 4, dtype=torch.float64)
+    expected = Rotation.from_quat(q[:, [1, 2, 3, 0]].numpy()).as_matrix()[:, :, :2]  # scipy's (x, y, z, w)
+    columns = rotation_matrix_columns(q)
+    torch.testing.assert_close(columns, torch.from_numpy(expected).transpose(1, 2).reshape(7, 6))
+    torch.testing.assert_close(rotation_matrix_columns(-3 * q), columns)
+
+
+@pytest.mark.parametrize("kind", ["gcbc", "lmp"])
+def test_rotation_features_give_the_network_sign_free_rotations(kind, play_root, tmp_path):
+    """rotation_features: the network's state is the dataset's parts then 6 rotation-matrix entries per quaternion,
+    computed from the raw state; with "replace" the normalised quaternions are zeroed, so flipping the block's
+    quaternion in both the current state and the goal (one rotation) changes nothing at run time, while with
+    "append" it does. The network trains on the widened state, policy and processors survive save and load, the
+    rotation parts carry names (goal_ignore's prefixes reach them), and bad settings are refused."""
+    from lerobot.configs.types import FeatureType, PolicyFeature
+    from lerobot.processor import PolicyProcessorPipeline
+
+    from lerobot_lfp.envs.scene import STATE_DIM, STATE_INDEX
+    from lerobot_lfp.policies.common.processor_lfp import make_lfp_pre_post_processors
+    from lerobot_lfp.policies.common.state_names import policy_state_names
+
+    block_q = [STATE_INDEX[f"block_q{c}"] for c in "wxyz"]
+    quaternions = block_q + [STATE_INDEX[f"ee_q{c}"] for c in "wxyz"]
+    changed = {}
+    for mode in ("replace", "append"):
+        torch.manual_seed(0)
+        policy, ds = _policy(kind, play_root, "t/play", rotation_features=mode)
+        assert policy.config.state_dim == STATE_DIM + 12
+        assert policy_state_names(policy.config)[-12:] == [f"{p}rot{k}" for p in ("ee_", "block_") for k in range(6)]
+        pre, _ = make_pre_post_processors(policy.config, dataset_stats=ds.meta.stats)
+        window = _windows(ds, policy.config, 3)
+        state = pre(window)["observation.state"]
+        assert state.shape[-1] == STATE_DIM + 12
+        assert bool((state[..., quaternions] == 0).all()) == (mode == "replace")
+        policy.train()
+        loss, _ = policy.forward(pre(window))
+        assert torch.isfinite(loss)
+        policy.eval()
+        current, goal = ds[5]["observation.state"][None], ds[40]["observation.state"][None]
+        obs = {"task": ["play"], "observation.state": current, "observation.robot_state": {"goal_state": goal}}
+        flipped_current, flipped_goal = current.clone(), goal.clone()
+        flipped_current[0, block_q] *= -1
+        flipped_goal[0, block_q] *= -1
+        flipped = {**obs, "observation.state": flipped_current, "observation.robot_state": {"goal_state": flipped_goal}}
+        chunk = _run_time_chunk(policy, pre(obs))
+        changed[mode] = not torch.allclose(_run_time_chunk(policy, pre(flipped)), chunk)
+        if mode == "replace":
+            policy.save_pretrained(tmp_path)
+            pre.save_pretrained(tmp_path)
+            loaded_pre = PolicyProcessorPipeline.from_pretrained(tmp_path, config_filename="policy_preprocessor.json")
+            loaded = type(policy).from_pretrained(tmp_path)
+            loaded.eval()
+            torch.testing.assert_close(_run_time_chunk(loaded, loaded_pre(obs)), chunk)
+    assert changed == {"replace": False, "append": True}
+    with pytest.raises(ValueError, match="rotation_features 'quat' is not one of"):
+        _policy(kind, play_root, "t/play", rotation_features="quat")
+    other = PreTrainedConfig.get_choice_class(kind)(**{**TINY, "rotation_features": "replace"})
+    other.input_features = {"observation.state": PolicyFeature(FeatureType.STATE, (5,))}
+    other.output_features = {"action": PolicyFeature(FeatureType.ACTION, (8,))}
+    with pytest.raises(ValueError, match="rotation_features='replace' needs quaternions .* 5-part state"):
+        other.validate_features()
+    with pytest.raises(ValueError, match="rotation_features='replace' needs quaternions"):
+        make_lfp_pre_post_processors(other, dataset_stats=ds.meta.stats)
+
+
+def _run_time_chunk(policy, batch):
+    policy.reset()
+    torch.manual_seed(1)
+    return policy.predict_action_chunk(batch)

@@ -23,6 +23,7 @@ ACTION_SPACES = ("absolute", "relative")
 GRIPPER_HEADS = ("binary", "continuous")
 POLICY_NETWORKS = ("rnn", "mlp")
 LOSS_STEP_POSITIONS = ("uniform", "start")
+ROTATION_FEATURES = ("none", "replace", "append")
 
 
 LR_SCHEDULES = ("constant", "cosine")
@@ -73,7 +74,10 @@ class WindowHooks:
 
     @property
     def state_dim(self) -> int:
-        return self.input_features[OBS_STATE].shape[0]
+        """The state the policy network sees: the dataset's observation.state, then any rotation features."""
+        from lerobot_lfp.policies.common.state_names import rotation_feature_names
+
+        return self.input_features[OBS_STATE].shape[0] + len(rotation_feature_names(self))
 
     @property
     def action_dim(self) -> int:
@@ -169,6 +173,11 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     # Off here: a type trained on later steps of its windows (bc, mtbc, the paper's GRU) would see signs there that
     # a run-time state, always w >= 0, never has; the play recipe trains each window's first step only.
     continuous_quaternions: bool = False
+    # Rotation features (`processor_lfp.RotationFeaturesStep`): append each quaternion's rotation matrix's first two
+    # columns (6 numbers, one value per rotation: R(q) = R(-q)) to observation.state after the normalizer.
+    # "replace": also zero the normalised quaternions, so no part of the state jumps when a sign flips; "append":
+    # keep them; "none": off.
+    rotation_features: str = "none"
     # Gaussian noise added to the normalised state while training (calvin_agent uses 0.01).
     state_noise_std: float = 0.0
     # Motion: also give the policy network s(t) - s(t - k) at every step, k = `velocity_frames` (0: off), in units of
@@ -282,6 +291,8 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
         if self.gmm_components < 1 or not self.gmm_min_std > 0:
             raise ValueError(f"need gmm_components >= 1 and gmm_min_std > 0, got {self.gmm_components}, "
                              f"{self.gmm_min_std}")
+        if self.rotation_features not in ROTATION_FEATURES:
+            raise ValueError(f"rotation_features {self.rotation_features!r} is not one of {ROTATION_FEATURES}")
         if self.num_bins < 2 or self.num_mixtures < 1:
             raise ValueError(f"need num_bins >= 2 and num_mixtures >= 1, got {self.num_bins}, {self.num_mixtures}")
 
@@ -299,6 +310,13 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
             raise ValueError(f"the dataset has no '{ACTION}' feature; got outputs {sorted(self.output_features)}")
         if OBS_STATE not in self.input_features:
             raise ValueError(f"the dataset has no '{OBS_STATE}' feature; got inputs {sorted(self.input_features)}")
+        if self.rotation_features != "none":
+            from lerobot_lfp.policies.common.state_names import state_quaternions
+
+            if not state_quaternions(self):
+                raise ValueError(f"rotation_features={self.rotation_features!r} needs quaternions among "
+                                 f"{OBS_STATE}'s parts, named <p>qw, <p>qx, <p>qy, <p>qz (the playground's "
+                                 f"{self.input_features[OBS_STATE].shape[0]}-part state has them); found none")
         for key in self.camera_keys:
             shape = self.input_features[key].shape
             if len(shape) != 3 or shape[0] != 3:

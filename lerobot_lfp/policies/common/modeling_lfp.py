@@ -39,7 +39,7 @@ from lerobot_lfp.policies.common.logistic_mixture import (
     sample,
 )
 from lerobot_lfp.policies.common.processor_lfp import EE_POSE
-from lerobot_lfp.policies.common.state_names import default_goal_ignore, state_name_index, state_names
+from lerobot_lfp.policies.common.state_names import default_goal_ignore, policy_state_names, state_name_index
 from lerobot_lfp.policies.common.task_index import task_indices
 
 
@@ -287,7 +287,7 @@ class LfpPolicy(PreTrainedPolicy):
         if config.goal_ignore:
             if not (self.use_goal or self.use_plan):
                 raise ValueError(f"goal_ignore={config.goal_ignore} hides parts of the goal, which {self.name} has not")
-            hidden = state_name_index(state_names(config, dataset_meta), config.goal_ignore, "goal_ignore")
+            hidden = state_name_index(policy_state_names(config, dataset_meta), config.goal_ignore, "goal_ignore")
             keep = torch.ones(config.state_dim)
             keep[hidden] = 0.0
         self.register_buffer("goal_keep", keep, persistent=False)

@@ -6,6 +6,9 @@ LeRobot 0.4.4's `preprocess_observation`) into a second frame stacked onto `obse
 camera. Stacking onto existing keys means the normalizer treats the goal exactly like the current state,
 and survives LeRobot replacing the normalizer's features when fine-tuning. `lfp_continuous_quaternions`
 (`continuous_quaternions=True`) signs each quaternion of a window's or a stacked goal's later frames like its first.
+`lfp_rotation_features` and `lfp_append_rotation` (`rotation_features`) give the network each quaternion's
+rotation matrix columns, which have no sign to flip, computed from the raw state and appended after the normalizer
+(whose statistics stay the dataset's).
 """
 
 from __future__ import annotations
@@ -34,12 +37,14 @@ from lerobot.utils.constants import (
     POLICY_POSTPROCESSOR_DEFAULT_NAME,
     POLICY_PREPROCESSOR_DEFAULT_NAME,
 )
+from torch import Tensor
 
 from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
-from lerobot_lfp.policies.common.state_names import state_names
+from lerobot_lfp.policies.common.state_names import state_quaternions
 
 ROBOT_STATE = f"{OBS_STR}.robot_state"
 EE_POSE = f"{OBS_STR}.ee_pose"  # the raw end-effector pose, for relative actions (see action_codec)
+ROTATION = f"{OBS_STR}.rotation"  # the state's rotation features, from the raw quaternions (rotation_features)
 GOAL_STATE = "goal_state"
 GOAL_IMAGE_PREFIX = f"{OBS_IMAGES}.goal_"
 PrePostProcessors = tuple[
@@ -111,9 +116,7 @@ class ContinuousQuaternionsStep(ObservationProcessorStep):
     quaternions: list[list[int]]
 
     def __post_init__(self) -> None:
-        for q in self.quaternions:
-            if len(q) != 4 or len(set(q)) != 4:
-                raise ValueError(f"each quaternion is 4 distinct state indices (w, x, y, z); got {q}")
+        check_quaternion_indices(self.quaternions)
 
     def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
         state = observation.get(OBS_STATE)
@@ -138,32 +141,99 @@ class ContinuousQuaternionsStep(ObservationProcessorStep):
         return features
 
 
-def state_quaternions(config) -> list[list[int]]:
-    """The (w, x, y, z) indices of each quaternion in observation.state: parts named `<p>qw, <p>qx, <p>qy, <p>qz`
-    (the playground's hand and block); none when the state's parts have no names (not the playground's state), as
-    `goal_ignore`'s default does."""
-    try:
-        names = state_names(config)
-    except ValueError:
-        return []
-    index = {n: i for i, n in enumerate(names)}
-    return [[index[n], *(index[n[:-1] + c] for c in "xyz")] for n in names
-            if n.endswith("qw") and all(n[:-1] + c in index for c in "xyz")]
+def rotation_matrix_columns(q: Tensor) -> Tensor:
+    """(..., 4) quaternions (w, x, y, z), any norm -> (..., 6): their rotation matrices' first two columns, the same
+    for q and -q (Zhou et al. 2019's continuous 6-D representation)."""
+    w, x, y, z = (q / q.norm(dim=-1, keepdim=True).clamp(min=1e-8)).unbind(-1)
+    return torch.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y),
+                        2 * (x * y - w * z), 1 - 2 * (x * x + z * z), 2 * (y * z + w * x)], dim=-1)
+
+
+@dataclass
+@ProcessorStepRegistry.register(name="lfp_rotation_features")
+class RotationFeaturesStep(ObservationProcessorStep):
+    """Before the normalizer: each quaternion's rotation features (`rotation_matrix_columns`), from the raw state,
+    to `observation.rotation` (the normalizer has no stats for it and passes it through)."""
+
+    quaternions: list[list[int]]
+
+    def __post_init__(self) -> None:
+        check_quaternion_indices(self.quaternions)
+
+    def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
+        state = observation.get(OBS_STATE)
+        if state is not None:
+            observation[ROTATION] = torch.cat([rotation_matrix_columns(state[..., idx]) for idx in self.quaternions],
+                                              dim=-1)
+        return observation
+
+    def get_config(self) -> dict[str, Any]:
+        return {"quaternions": self.quaternions}
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
+@dataclass
+@ProcessorStepRegistry.register(name="lfp_append_rotation")
+class AppendRotationStep(ObservationProcessorStep):
+    """After the normalizer: `observation.rotation` appended to observation.state, so the network's state is the
+    dataset's parts then the rotation features; `replace` also zeroes the normalised quaternions (their sign flips
+    would still jump)."""
+
+    quaternions: list[list[int]]
+    replace: bool = True
+
+    def __post_init__(self) -> None:
+        check_quaternion_indices(self.quaternions)
+
+    def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
+        state, rotation = observation.get(OBS_STATE), observation.pop(ROTATION, None)
+        if state is None:
+            return observation
+        if rotation is None:
+            raise ValueError(f"{OBS_STATE} reached the lfp_append_rotation step without {ROTATION}: the "
+                             "lfp_rotation_features step must come before the normalizer")
+        if self.replace:
+            state = state.clone()
+            state[..., [i for q in self.quaternions for i in q]] = 0.0
+        observation[OBS_STATE] = torch.cat([state, rotation.to(state.dtype)], dim=-1)
+        return observation
+
+    def get_config(self) -> dict[str, Any]:
+        return {"quaternions": self.quaternions, "replace": self.replace}
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
+def check_quaternion_indices(quaternions: list[list[int]]) -> None:
+    for q in quaternions:
+        if len(q) != 4 or len(set(q)) != 4:
+            raise ValueError(f"each quaternion is 4 distinct state indices (w, x, y, z); got {q}")
 
 
 def make_lfp_pre_post_processors(
     config: LfpConfig, dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None,
     raw_ee_pose: bool | None = None,
 ) -> PrePostProcessors:
-    """Rename -> batch -> stack goal [-> raw ee pose] [-> continuous quaternions] -> device -> normalize;
-    unnormalize -> cpu.
+    """Rename -> batch -> stack goal [-> raw ee pose] [-> continuous quaternions] [-> rotation features] -> device
+    -> normalize [-> append rotation]; unnormalize -> cpu.
 
     LeRobot's step names; the raw ee pose step when `raw_ee_pose` (default: for `action_space="relative"`), the
-    quaternions' step when the config has `continuous_quaternions` set.
+    quaternions' step when the config has `continuous_quaternions` set, the rotation's two when it has
+    `rotation_features`.
     """
     if raw_ee_pose is None:
         raw_ee_pose = config.action_space == "relative"
     features = {**config.input_features, **config.output_features}
+    rotation = state_quaternions(config) if getattr(config, "rotation_features", "none") != "none" else []
+    if getattr(config, "rotation_features", "none") != "none" and not rotation:
+        config.validate_features()  # names what is missing
     pre = [
         RenameObservationsProcessorStep(rename_map={}),
         AddBatchDimensionProcessorStep(),
@@ -171,9 +241,11 @@ def make_lfp_pre_post_processors(
         *([RawEndEffectorPoseStep()] if raw_ee_pose else []),
         *([ContinuousQuaternionsStep(state_quaternions(config))] if getattr(config, "continuous_quaternions", False)
           else []),
+        *([RotationFeaturesStep(rotation)] if rotation else []),
         DeviceProcessorStep(device=config.device),
         NormalizerProcessorStep(features=features, norm_map=config.normalization_mapping, stats=dataset_stats,
                                 device=config.device),
+        *([AppendRotationStep(rotation, replace=config.rotation_features == "replace")] if rotation else []),
     ]
     post = [
         UnnormalizerProcessorStep(features=config.output_features, norm_map=config.normalization_mapping,

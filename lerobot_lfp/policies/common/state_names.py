@@ -12,20 +12,56 @@ from torch import Tensor
 
 from lerobot_lfp.envs.scene import STATE_NAMES
 
+# Each quaternion's rotation features (`rotation_features`): the first two columns of its rotation matrix.
+ROTATION_WIDTH = 6
+
+
+def dataset_state_dim(config) -> int:
+    """observation.state's size in the dataset (a policy with rotation features sees more: `config.state_dim`)."""
+    return config.input_features[OBS_STATE].shape[0]
+
 
 def state_names(config, dataset_meta=None) -> list[str]:
     """The names of observation.state's parts: `config.state_names` when it has them, else the dataset's, else the
     playground's when the state has its size; an error naming the sizes otherwise."""
     names = getattr(config, "state_names", None)
+    dim = dataset_state_dim(config)
     if names is None and dataset_meta is not None:
         names = dataset_meta.features.get(OBS_STATE, {}).get("names")
-    if names is None and config.state_dim == len(STATE_NAMES):
+    if names is None and dim == len(STATE_NAMES):
         names = list(STATE_NAMES)
-    if names is None or len(names) != config.state_dim:
+    if names is None or len(names) != dim:
         raise ValueError(f"observation.state's parts are named by the dataset or are the playground's "
-                         f"{len(STATE_NAMES)}; got names {names} for {config.state_dim} dims "
+                         f"{len(STATE_NAMES)}; got names {names} for {dim} dims "
                          f"(set --policy.state_names)")
     return list(names)
+
+
+def state_quaternions(config) -> list[list[int]]:
+    """The (w, x, y, z) indices of each quaternion in observation.state: parts named `<p>qw, <p>qx, <p>qy, <p>qz`
+    (the playground's hand and block); none when the state's parts have no names (not the playground's state), as
+    `goal_ignore`'s default does."""
+    try:
+        names = state_names(config)
+    except ValueError:
+        return []
+    index = {n: i for i, n in enumerate(names)}
+    return [[index[n], *(index[n[:-1] + c] for c in "xyz")] for n in names
+            if n.endswith("qw") and all(n[:-1] + c in index for c in "xyz")]
+
+
+def rotation_feature_names(config) -> list[str]:
+    """The names of the parts `rotation_features` appends to observation.state: `<p>rot0..5` for each quaternion
+    `<p>qw..qz` (so a `goal_ignore` prefix that hides a hand or a block hides its rotation too); none when off."""
+    if getattr(config, "rotation_features", "none") == "none":
+        return []
+    names = state_names(config)
+    return [f"{names[q[0]][:-2]}rot{k}" for q in state_quaternions(config) for k in range(ROTATION_WIDTH)]
+
+
+def policy_state_names(config, dataset_meta=None) -> list[str]:
+    """The names of the state the policy network sees: the dataset's parts, then any rotation features."""
+    return state_names(config, dataset_meta) + rotation_feature_names(config)
 
 
 # What goal_ignore=None hides (the play policies' default): the desk's lights, whose toggles dwarf the goal - state
