@@ -15,10 +15,10 @@ block. Usage:
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
-from trace_rollout import Rollouts
+from trace_rollout import GripCommands, Rollouts
 
 from lerobot_lfp.envs.expert import rotate_grasp_yaw
 from lerobot_lfp.envs.tasks import ROTATE_MAX_TILT, snapshot, yaw_change
@@ -29,7 +29,7 @@ from lerobot_lfp.envs.test_cases import current_yaw
 class CaseTrace:
     """What one case's rollout did, filled in step by step."""
 
-    close_step: int | None = None
+    grip: GripCommands = field(default_factory=GripCommands)
     close_yaw: float | None = None
     close_dist: float | None = None
     held: bool = False
@@ -37,8 +37,6 @@ class CaseTrace:
     turned: float = 0.0
     tilt_then: float = 0.0
     level: float = 0.0
-    flips: int = 0
-    last_grip: bool | None = None
 
 
 def wrapped_degrees(a: float) -> float:
@@ -51,26 +49,23 @@ def main() -> None:
     ap.add_argument("--task", default="rotate_right", choices=("rotate_left", "rotate_right"))
     ap.add_argument("--cases", type=int, default=8)
     ap.add_argument("--split", default="val")
+    ap.add_argument("--torch-seed", type=int, default=0, help="torch's seed at each case's start (lmp's plan draws)")
     args = ap.parse_args()
     sign = 1.0 if args.task == "rotate_left" else -1.0
     ro = Rollouts.open(args.checkpoint, args.task, args.split)
     scene = ro.scene
     wins, rows = 0, []
     for seed in range(args.cases):
-        obs = ro.reset(seed)
+        obs = ro.reset(seed, args.torch_seed)
         start = snapshot(scene)
         expert_yaw = rotate_grasp_yaw(scene, sign)
         start_off = wrapped_degrees(current_yaw(scene) - expert_yaw)
         t = CaseTrace()
 
         def on_action(step: int, action: np.ndarray, t=t) -> None:
-            grip = float(action[0, -1]) > 0.5
-            if t.last_grip is not None and grip != t.last_grip:
-                t.flips += 1
-            if grip and t.close_step is None:
-                t.close_step, t.close_yaw = step, current_yaw(scene)
+            if t.grip.see(step, action):
+                t.close_yaw = current_yaw(scene)
                 t.close_dist = float(np.linalg.norm(scene.tcp_pos[:2] - scene.block_pos[:2]))
-            t.last_grip = grip
 
         def on_step(_step: int, t=t, start=start) -> None:
             now = snapshot(scene)
@@ -88,11 +83,11 @@ def main() -> None:
         off = None if t.close_yaw is None else wrapped_degrees(t.close_yaw - expert_yaw)
         rows.append((win, t.held, t.lifted, t.turned))
         print(f"case {seed}: success={win} steps={steps} block_tilt={start.block.tilt:.0f} "
-              f"start_yaw_off_expert={start_off:.1f} first_close={t.close_step} "
+              f"start_yaw_off_expert={start_off:.1f} first_close={t.grip.first_close} "
               f"yaw_off_expert={None if off is None else round(off, 1)} dist_at_close="
               f"{None if t.close_dist is None else round(t.close_dist, 3)} held={t.held} lifted={t.lifted} "
               f"max_turn={t.turned:.0f} tilt_change_then={t.tilt_then:.0f} max_level_turn={t.level:.0f} "
-              f"grip_flips={t.flips}", flush=True)
+              f"grip_flips={t.grip.flips}", flush=True)
     rows = np.array(rows, dtype=float)
     print(f"{args.task}: {wins}/{args.cases} {args.split} cases solved; held {int(rows[:, 1].sum())}, lifted "
           f"{int(rows[:, 2].sum())}, mean max turn {rows[:, 3].mean():.0f} deg")

@@ -13,10 +13,10 @@ where the oracle does not count it. Usage:
 from __future__ import annotations
 
 import argparse
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
-from trace_rollout import Rollouts
+from trace_rollout import GripCommands, Rollouts
 
 from lerobot_lfp.envs.scene import STATE_INDEX
 from lerobot_lfp.envs.tasks import snapshot
@@ -28,15 +28,13 @@ BLOCK_XYZ = [STATE_INDEX[f"block_{c}"] for c in "xyz"]
 class CaseTrace:
     """What one case's rollout did, filled in step by step."""
 
-    close_step: int | None = None
+    grip: GripCommands = field(default_factory=GripCommands)
     close_dist: float | None = None
     held: bool = False
     lifted: bool = False
     crossed: bool = False  # carried into the shelf (put) or out of it (pull) while held
     release_step: int | None = None
     release_where: str | None = None
-    flips: int = 0
-    last_grip: bool | None = None
     was_held: bool = False
     last: object = None  # the block's facts after the last step that did not end the episode
 
@@ -63,13 +61,8 @@ def main() -> None:
         t = CaseTrace()
 
         def on_action(step: int, action: np.ndarray, t=t) -> None:
-            grip = float(action[0, -1]) > 0.5
-            if t.last_grip is not None and grip != t.last_grip:
-                t.flips += 1
-            if grip and t.close_step is None:
-                t.close_step = step
+            if t.grip.see(step, action):
                 t.close_dist = float(np.linalg.norm(scene.tcp_pos - scene.block_pos))
-            t.last_grip = grip
 
         def on_step(step: int, t=t, start=start) -> None:
             now = snapshot(scene)
@@ -87,11 +80,11 @@ def main() -> None:
         # (the step that ends an episode resets the vector env's scene: the last one seen is the step before)
         goal_dist = None if t.last is None else float(np.linalg.norm(t.last.pos - goal_xyz))
         rows.append((win, t.held, t.lifted, t.crossed))
-        print(f"case {seed}: success={win} steps={steps} start={where(start.block)} first_close={t.close_step} "
+        print(f"case {seed}: success={win} steps={steps} start={where(start.block)} first_close={t.grip.first_close} "
               f"dist_at_close={None if t.close_dist is None else round(t.close_dist, 3)} held={t.held} "
               f"lifted={t.lifted} carried_across={t.crossed} last_release={t.release_step} "
               f"released_in={t.release_where} end={None if t.last is None else where(t.last)} "
-              f"end_dist_to_goal={None if goal_dist is None else round(goal_dist, 3)} grip_flips={t.flips}",
+              f"end_dist_to_goal={None if goal_dist is None else round(goal_dist, 3)} grip_flips={t.grip.flips}",
               flush=True)
     rows = np.array(rows, dtype=float)
     print(f"{args.task}: {wins}/{args.cases} {args.split} cases solved; held {int(rows[:, 1].sum())}, lifted "

@@ -19,6 +19,26 @@ from lerobot_lfp.evaluation.runner import load_policy, policy_action, task_rollo
 
 
 @dataclass
+class GripCommands:
+    """One case's gripper commands: how often they flipped between open and closed, and the first close's step."""
+
+    flips: int = 0
+    first_close: int | None = None
+    last: bool | None = None
+
+    def see(self, step: int, action: np.ndarray) -> bool:
+        """Note this step's command (the action's last entry, closed above 0.5); True at the first close."""
+        grip = float(action[0, -1]) > 0.5
+        if self.last is not None and grip != self.last:
+            self.flips += 1
+        self.last = grip
+        if grip and self.first_close is None:
+            self.first_close = step
+            return True
+        return False
+
+
+@dataclass
 class Rollouts:
     """A checkpoint and one env on a task's seeded cases."""
 

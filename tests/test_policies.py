@@ -712,7 +712,7 @@ def test_rotation_features_give_the_network_sign_free_rotations(kind, play_root,
     quaternion in both the current state and the goal (one rotation) changes nothing at run time, while with
     "append" it does. The network trains on the widened state, policy and processors survive save and load, the
     rotation parts carry names (goal_ignore's prefixes reach them), and bad settings are refused."""
-    from lerobot.configs.types import FeatureType, PolicyFeature
+    from lerobot.configs.types import FeatureType, PipelineFeatureType, PolicyFeature
     from lerobot.processor import PolicyProcessorPipeline
 
     from lerobot_lfp.envs.scene import STATE_DIM, STATE_INDEX
@@ -731,6 +731,9 @@ def test_rotation_features_give_the_network_sign_free_rotations(kind, play_root,
         window = _windows(ds, policy.config, 3)
         state = pre(window)["observation.state"]
         assert state.shape[-1] == STATE_DIM + 12
+        features = pre.transform_features({PipelineFeatureType.OBSERVATION: {
+            "observation.state": PolicyFeature(FeatureType.STATE, (STATE_DIM,))}})
+        assert features[PipelineFeatureType.OBSERVATION]["observation.state"].shape == (STATE_DIM + 12,)
         assert bool((state[..., quaternions] == 0).all()) == (mode == "replace")
         policy.train()
         loss, _ = policy.forward(pre(window))

@@ -40,7 +40,7 @@ from lerobot.utils.constants import (
 from torch import Tensor
 
 from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
-from lerobot_lfp.policies.common.state_names import state_quaternions
+from lerobot_lfp.policies.common.state_names import ROTATION_WIDTH, state_quaternions
 
 ROBOT_STATE = f"{OBS_STR}.robot_state"
 EE_POSE = f"{OBS_STR}.ee_pose"  # the raw end-effector pose, for relative actions (see action_codec)
@@ -101,8 +101,28 @@ class RawEndEffectorPoseStep(ObservationProcessorStep):
 
 
 @dataclass
+class QuaternionStep(ObservationProcessorStep):
+    """A step over the state's quaternions: `quaternions` holds the (w, x, y, z) indices of each."""
+
+    quaternions: list[list[int]]
+
+    def __post_init__(self) -> None:
+        for q in self.quaternions:
+            if len(q) != 4 or len(set(q)) != 4:
+                raise ValueError(f"each quaternion is 4 distinct state indices (w, x, y, z); got {q}")
+
+    def get_config(self) -> dict[str, Any]:
+        return {"quaternions": self.quaternions}
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
+@dataclass
 @ProcessorStepRegistry.register(name="lfp_continuous_quaternions")
-class ContinuousQuaternionsStep(ObservationProcessorStep):
+class ContinuousQuaternionsStep(QuaternionStep):
     """Sign each quaternion of `observation.state`'s frames 1.. (a window, or the goal stacked onto the current
     state) so that it lies on the same side as the frame before: q and -q are one rotation.
 
@@ -110,13 +130,8 @@ class ContinuousQuaternionsStep(ObservationProcessorStep):
     swaps the sign of the whole quaternion: a quarter turn to the right then reads, in goal - state, like a
     three-quarter turn to the left. Signed along the window, goal - state is the short way round; the first frame
     (the trained step, and the current state at run time) keeps the dataset's sign, so the normalizer's statistics
-    still fit it. `quaternions`: the (w, x, y, z) indices of each quaternion in the state.
+    still fit it.
     """
-
-    quaternions: list[list[int]]
-
-    def __post_init__(self) -> None:
-        check_quaternion_indices(self.quaternions)
 
     def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
         state = observation.get(OBS_STATE)
@@ -132,14 +147,6 @@ class ContinuousQuaternionsStep(ObservationProcessorStep):
         observation[OBS_STATE] = state
         return observation
 
-    def get_config(self) -> dict[str, Any]:
-        return {"quaternions": self.quaternions}
-
-    def transform_features(
-        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
-    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
-        return features
-
 
 def rotation_matrix_columns(q: Tensor) -> Tensor:
     """(..., 4) quaternions (w, x, y, z), any norm -> (..., 6): their rotation matrices' first two columns, the same
@@ -151,14 +158,9 @@ def rotation_matrix_columns(q: Tensor) -> Tensor:
 
 @dataclass
 @ProcessorStepRegistry.register(name="lfp_rotation_features")
-class RotationFeaturesStep(ObservationProcessorStep):
+class RotationFeaturesStep(QuaternionStep):
     """Before the normalizer: each quaternion's rotation features (`rotation_matrix_columns`), from the raw state,
     to `observation.rotation` (the normalizer has no stats for it and passes it through)."""
-
-    quaternions: list[list[int]]
-
-    def __post_init__(self) -> None:
-        check_quaternion_indices(self.quaternions)
 
     def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
         state = observation.get(OBS_STATE)
@@ -167,27 +169,15 @@ class RotationFeaturesStep(ObservationProcessorStep):
                                               dim=-1)
         return observation
 
-    def get_config(self) -> dict[str, Any]:
-        return {"quaternions": self.quaternions}
-
-    def transform_features(
-        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
-    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
-        return features
-
 
 @dataclass
 @ProcessorStepRegistry.register(name="lfp_append_rotation")
-class AppendRotationStep(ObservationProcessorStep):
+class AppendRotationStep(QuaternionStep):
     """After the normalizer: `observation.rotation` appended to observation.state, so the network's state is the
     dataset's parts then the rotation features; `replace` also zeroes the normalised quaternions (their sign flips
     would still jump)."""
 
-    quaternions: list[list[int]]
     replace: bool = True
-
-    def __post_init__(self) -> None:
-        check_quaternion_indices(self.quaternions)
 
     def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
         state, rotation = observation.get(OBS_STATE), observation.pop(ROTATION, None)
@@ -203,18 +193,16 @@ class AppendRotationStep(ObservationProcessorStep):
         return observation
 
     def get_config(self) -> dict[str, Any]:
-        return {"quaternions": self.quaternions, "replace": self.replace}
+        return {**super().get_config(), "replace": self.replace}
 
     def transform_features(
         self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
     ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        state = features.get(PipelineFeatureType.OBSERVATION, {}).get(OBS_STATE)
+        if state is not None:
+            wider = (state.shape[0] + ROTATION_WIDTH * len(self.quaternions),)
+            features[PipelineFeatureType.OBSERVATION][OBS_STATE] = PolicyFeature(type=state.type, shape=wider)
         return features
-
-
-def check_quaternion_indices(quaternions: list[list[int]]) -> None:
-    for q in quaternions:
-        if len(q) != 4 or len(set(q)) != 4:
-            raise ValueError(f"each quaternion is 4 distinct state indices (w, x, y, z); got {q}")
 
 
 def make_lfp_pre_post_processors(
