@@ -14,11 +14,10 @@ block. Usage:
 
 from __future__ import annotations
 
-import argparse
 from dataclasses import dataclass, field
 
 import numpy as np
-from trace_rollout import GripCommands, Rollouts
+from trace_rollout import GripCommands, Rollouts, trace_arguments
 
 from lerobot_lfp.envs.expert import rotate_grasp_yaw
 from lerobot_lfp.envs.tasks import ROTATE_MAX_TILT, snapshot, yaw_change
@@ -44,13 +43,7 @@ def wrapped_degrees(a: float) -> float:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("checkpoint")
-    ap.add_argument("--task", default="rotate_right", choices=("rotate_left", "rotate_right"))
-    ap.add_argument("--cases", type=int, default=8)
-    ap.add_argument("--split", default="val")
-    ap.add_argument("--torch-seed", type=int, default=0, help="torch's seed at each case's start (lmp's plan draws)")
-    args = ap.parse_args()
+    args = trace_arguments(__doc__, ("rotate_right", "rotate_left"))
     sign = 1.0 if args.task == "rotate_left" else -1.0
     ro = Rollouts.open(args.checkpoint, args.task, args.split)
     scene = ro.scene

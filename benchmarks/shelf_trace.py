@@ -12,11 +12,10 @@ where the oracle does not count it. Usage:
 
 from __future__ import annotations
 
-import argparse
 from dataclasses import dataclass, field
 
 import numpy as np
-from trace_rollout import GripCommands, Rollouts
+from trace_rollout import GripCommands, Rollouts, trace_arguments
 
 from lerobot_lfp.envs.scene import STATE_INDEX
 from lerobot_lfp.envs.tasks import snapshot
@@ -44,13 +43,7 @@ def where(block) -> str:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("checkpoint")
-    ap.add_argument("--task", default="put_in_shelf", choices=("put_in_shelf", "pull_out_of_shelf"))
-    ap.add_argument("--cases", type=int, default=8)
-    ap.add_argument("--split", default="val")
-    ap.add_argument("--torch-seed", type=int, default=0, help="torch's seed at each case's start (lmp's plan draws)")
-    args = ap.parse_args()
+    args = trace_arguments(__doc__, ("put_in_shelf", "pull_out_of_shelf"))
     ro = Rollouts.open(args.checkpoint, args.task, args.split)
     scene = ro.scene
     wins, rows = 0, []

@@ -7,6 +7,7 @@ vector env resets on that step), and each copy of the loop had to know it.
 
 from __future__ import annotations
 
+import argparse
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -16,6 +17,18 @@ import torch
 from lerobot.utils.random_utils import set_seed
 
 from lerobot_lfp.evaluation.runner import load_policy, policy_action, task_rollout_env
+
+
+def trace_arguments(doc: str, tasks: tuple[str, ...], cases: int = 8, split: str = "val") -> argparse.Namespace:
+    """The trace scripts' command line: a checkpoint, one of `tasks` (the first by default), how many seeded cases
+    of which split, and torch's seed at each case's start."""
+    ap = argparse.ArgumentParser(description=doc.split("\n\n")[0])
+    ap.add_argument("checkpoint")
+    ap.add_argument("--task", default=tasks[0], choices=tasks)
+    ap.add_argument("--cases", type=int, default=cases)
+    ap.add_argument("--split", default=split)
+    ap.add_argument("--torch-seed", type=int, default=0, help="torch's seed at each case's start (lmp's plan draws)")
+    return ap.parse_args()
 
 
 @dataclass
