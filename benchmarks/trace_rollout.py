@@ -7,6 +7,7 @@ vector env resets on that step), and each copy of the loop had to know it.
 
 from __future__ import annotations
 
+import argparse
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -16,6 +17,38 @@ import torch
 from lerobot.utils.random_utils import set_seed
 
 from lerobot_lfp.evaluation.runner import load_policy, policy_action, task_rollout_env
+
+
+def trace_arguments(doc: str, tasks: tuple[str, ...], cases: int = 8, split: str = "val") -> argparse.Namespace:
+    """The trace scripts' command line: a checkpoint, one of `tasks` (the first by default), how many seeded cases
+    of which split, and torch's seed at each case's start."""
+    ap = argparse.ArgumentParser(description=doc.split("\n\n")[0])
+    ap.add_argument("checkpoint")
+    ap.add_argument("--task", default=tasks[0], choices=tasks)
+    ap.add_argument("--cases", type=int, default=cases)
+    ap.add_argument("--split", default=split)
+    ap.add_argument("--torch-seed", type=int, default=0, help="torch's seed at each case's start (lmp's plan draws)")
+    return ap.parse_args()
+
+
+@dataclass
+class GripCommands:
+    """One case's gripper commands: how often they flipped between open and closed, and the first close's step."""
+
+    flips: int = 0
+    first_close: int | None = None
+    last: bool | None = None
+
+    def see(self, step: int, action: np.ndarray) -> bool:
+        """Note this step's command (the action's last entry, closed above 0.5); True at the first close."""
+        grip = float(action[0, -1]) > 0.5
+        if self.last is not None and grip != self.last:
+            self.flips += 1
+        self.last = grip
+        if grip and self.first_close is None:
+            self.first_close = step
+            return True
+        return False
 
 
 @dataclass
@@ -38,9 +71,10 @@ class Rollouts:
         loaded = load_policy(checkpoint, device="cpu")
         return cls(loaded, *task_rollout_env(loaded, task, 1, split))
 
-    def reset(self, seed: int) -> dict:
-        """Case `seed`'s start (the policy reset, torch seeded as the evaluation seeds it)."""
-        set_seed(0)
+    def reset(self, seed: int, torch_seed: int = 0) -> dict:
+        """Case `seed`'s start, the policy reset and torch seeded with `torch_seed` (lmp draws its plans: another
+        seed is another draw of the same case)."""
+        set_seed(torch_seed)
         self.loaded.policy.reset()
         obs, _ = self.venv.reset(seed=[seed])
         return obs
