@@ -176,7 +176,8 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     # Rotation features (`processor_lfp.RotationFeaturesStep`): append each quaternion's rotation matrix's first two
     # columns (6 numbers, one value per rotation: R(q) = R(-q)) to observation.state after the normalizer.
     # "replace": also zero the normalised quaternions, so no part of the state jumps when a sign flips; "append":
-    # keep them; "none": off.
+    # keep them; "none": off. "replace" lost to the play recipe's signed quaternions on validation (twentieth
+    # session, lmp at 3,000 steps, two seeds: 69.4 against 79.5%, results/recipe/).
     rotation_features: str = "none"
     # Gaussian noise added to the normalised state while training (calvin_agent uses 0.01).
     state_noise_std: float = 0.0
