@@ -75,9 +75,9 @@ class WindowHooks:
     @property
     def state_dim(self) -> int:
         """The state the policy network sees: the dataset's observation.state, then any rotation features."""
-        from lerobot_lfp.policies.common.state_names import rotation_feature_names
+        from lerobot_lfp.policies.common.state_names import dataset_state_dim, rotation_feature_names
 
-        return self.input_features[OBS_STATE].shape[0] + len(rotation_feature_names(self))
+        return dataset_state_dim(self) + len(rotation_feature_names(self))
 
     @property
     def action_dim(self) -> int:
@@ -311,13 +311,9 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
             raise ValueError(f"the dataset has no '{ACTION}' feature; got outputs {sorted(self.output_features)}")
         if OBS_STATE not in self.input_features:
             raise ValueError(f"the dataset has no '{OBS_STATE}' feature; got inputs {sorted(self.input_features)}")
-        if self.rotation_features != "none":
-            from lerobot_lfp.policies.common.state_names import state_quaternions
+        from lerobot_lfp.policies.common.state_names import rotation_quaternions
 
-            if not state_quaternions(self):
-                raise ValueError(f"rotation_features={self.rotation_features!r} needs quaternions among "
-                                 f"{OBS_STATE}'s parts, named <p>qw, <p>qx, <p>qy, <p>qz (the playground's "
-                                 f"{self.input_features[OBS_STATE].shape[0]}-part state has them); found none")
+        rotation_quaternions(self)  # an error naming the state when rotation_features finds no quaternion
         for key in self.camera_keys:
             shape = self.input_features[key].shape
             if len(shape) != 3 or shape[0] != 3:

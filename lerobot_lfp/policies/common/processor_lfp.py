@@ -40,7 +40,7 @@ from lerobot.utils.constants import (
 from torch import Tensor
 
 from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
-from lerobot_lfp.policies.common.state_names import ROTATION_WIDTH, state_quaternions
+from lerobot_lfp.policies.common.state_names import ROTATION_WIDTH, rotation_quaternions, state_quaternions
 
 ROBOT_STATE = f"{OBS_STR}.robot_state"
 EE_POSE = f"{OBS_STR}.ee_pose"  # the raw end-effector pose, for relative actions (see action_codec)
@@ -219,9 +219,7 @@ def make_lfp_pre_post_processors(
     if raw_ee_pose is None:
         raw_ee_pose = config.action_space == "relative"
     features = {**config.input_features, **config.output_features}
-    rotation = state_quaternions(config) if getattr(config, "rotation_features", "none") != "none" else []
-    if getattr(config, "rotation_features", "none") != "none" and not rotation:
-        config.validate_features()  # names what is missing
+    rotation = rotation_quaternions(config)
     pre = [
         RenameObservationsProcessorStep(rename_map={}),
         AddBatchDimensionProcessorStep(),

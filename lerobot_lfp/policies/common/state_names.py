@@ -50,13 +50,28 @@ def state_quaternions(config) -> list[list[int]]:
             if n.endswith("qw") and all(n[:-1] + c in index for c in "xyz")]
 
 
+def rotation_quaternions(config) -> list[list[int]]:
+    """The quaternions `rotation_features` turns into rotation features: none when off, else `state_quaternions`,
+    and an error naming the state when it has none."""
+    mode = getattr(config, "rotation_features", "none")
+    if mode == "none":
+        return []
+    quaternions = state_quaternions(config)
+    if not quaternions:
+        raise ValueError(f"rotation_features={mode!r} needs quaternions among {OBS_STATE}'s parts, named <p>qw, "
+                         f"<p>qx, <p>qy, <p>qz (the playground's {len(STATE_NAMES)}-part state has them); found none "
+                         f"in its {dataset_state_dim(config)}-part state")
+    return quaternions
+
+
 def rotation_feature_names(config) -> list[str]:
     """The names of the parts `rotation_features` appends to observation.state: `<p>rot0..5` for each quaternion
     `<p>qw..qz` (so a `goal_ignore` prefix that hides a hand or a block hides its rotation too); none when off."""
-    if getattr(config, "rotation_features", "none") == "none":
+    quaternions = rotation_quaternions(config)
+    if not quaternions:
         return []
     names = state_names(config)
-    return [f"{names[q[0]][:-2]}rot{k}" for q in state_quaternions(config) for k in range(ROTATION_WIDTH)]
+    return [f"{names[q[0]][:-2]}rot{k}" for q in quaternions for k in range(ROTATION_WIDTH)]
 
 
 def policy_state_names(config, dataset_meta=None) -> list[str]:
