@@ -45,7 +45,7 @@ def wrapped_degrees(a: float) -> float:
 def main() -> None:
     args = trace_arguments(__doc__, ("rotate_right", "rotate_left"))
     sign = 1.0 if args.task == "rotate_left" else -1.0
-    ro = Rollouts.open(args.checkpoint, args.task, args.split)
+    ro = Rollouts.open(args.checkpoint, args.task, args.split, args.plan_sampling)
     scene = ro.scene
     wins, rows = 0, []
     for seed in range(args.cases):

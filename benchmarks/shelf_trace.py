@@ -44,7 +44,7 @@ def where(block) -> str:
 
 def main() -> None:
     args = trace_arguments(__doc__, ("put_in_shelf", "pull_out_of_shelf"))
-    ro = Rollouts.open(args.checkpoint, args.task, args.split)
+    ro = Rollouts.open(args.checkpoint, args.task, args.split, args.plan_sampling)
     scene = ro.scene
     wins, rows = 0, []
     for seed in range(args.cases):

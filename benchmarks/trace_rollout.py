@@ -28,6 +28,8 @@ def trace_arguments(doc: str, tasks: tuple[str, ...], cases: int = 8, split: str
     ap.add_argument("--cases", type=int, default=cases)
     ap.add_argument("--split", default=split)
     ap.add_argument("--torch-seed", type=int, default=0, help="torch's seed at each case's start (lmp's plan draws)")
+    ap.add_argument("--plan-sampling", choices=("sample", "mean"), default=None,
+                    help="lmp only: override the checkpoint's plan_sampling (its proposal's draws or mean)")
     return ap.parse_args()
 
 
@@ -66,9 +68,13 @@ class Rollouts:
         return self.venv.envs[0].unwrapped.scene
 
     @classmethod
-    def open(cls, checkpoint: str, task: str, split: str) -> Rollouts:
+    def open(cls, checkpoint: str, task: str, split: str, plan_sampling: str | None = None) -> Rollouts:
         torch.set_num_threads(1)
         loaded = load_policy(checkpoint, device="cpu")
+        if plan_sampling is not None:
+            if not hasattr(loaded.policy.config, "plan_sampling"):
+                raise ValueError(f"--plan-sampling {plan_sampling}: the policy at {checkpoint} has no latent plan")
+            loaded.policy.config.plan_sampling = plan_sampling
         return cls(loaded, *task_rollout_env(loaded, task, 1, split))
 
     def reset(self, seed: int, torch_seed: int = 0) -> dict:
