@@ -6,7 +6,8 @@ predicts its 16-action chunk; the script prints the mean signed and absolute err
 x / y / z) against the commands the operator gave, beside the same on random play windows with scene-change goals.
 A negative mean z error is a hand sent lower than the operator sent it (results/recipe/README.md, seventh session).
 
-    .venv/bin/python benchmarks/press_fit.py outputs/long/gcbc/checkpoints/022500/pretrained_model
+    .venv/bin/python benchmarks/press_fit.py outputs/long/gcbc/checkpoints/022500/pretrained_model [--back 40 24]
+        [--dataset-root <play>]
 """
 
 from __future__ import annotations
@@ -49,13 +50,16 @@ def main() -> None:
     ap.add_argument("--presses", type=int, default=300)
     ap.add_argument("--back", type=int, nargs="*", default=[40, 24])
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--dataset-root", default=None,
+                    help="the play it was trained on, for a policy saved without a train_config.json "
+                         "(the recipe trials')")
     args = ap.parse_args()
     torch.set_num_threads(1)
     loaded = load_policy(args.checkpoint, device="cpu")
     loaded.policy.eval()
     if hasattr(loaded.policy.config, "plan_sampling"):
         loaded.policy.config.plan_sampling = "mean"  # lmp: the proposal's mean plan, no sampling noise
-    play = play_windows(args.checkpoint, None, 2)
+    play = play_windows(args.checkpoint, args.dataset_root, 2)
     state, action = play.state.numpy(), play.action.numpy()
     chunk = loaded.policy.config.chunk_size
     rng = np.random.default_rng(args.seed)

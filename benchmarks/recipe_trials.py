@@ -240,7 +240,8 @@ def main() -> None:
                    help="the simulated data's seed (default: --seed); set it to vary only the training seed")
     p.add_argument("--eval-seed", type=int, default=None,
                    help="the first validation case (default: --seed), cases eval_seed..eval_seed + cases - 1")
-    p.add_argument("--set", nargs="*", default=[], metavar="FIELD=VALUE", help="policy config overrides")
+    p.add_argument("--set", nargs="*", action="extend", default=[], metavar="FIELD=VALUE",
+                   help="policy config overrides (repeated --set flags add up)")
     p.add_argument("--variants", nargs="*", default=[], metavar="JSON",
                    help="run-time settings to validate the same trained policy under as well, e.g. "
                         "'{\"rnn_context\": 32}' (each a dict of config fields)")

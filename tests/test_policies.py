@@ -106,7 +106,7 @@ def test_masked_loss_ignores_padding_and_steps_past_kappa(kind, play_root):
 
 def test_min_goal_offset_leaves_the_steps_next_to_the_goal_out_of_the_loss(play_root):
     policy, ds = _policy("gcbc", play_root, "t/play", policy_network="mlp",
-                         loss_step_position="uniform", min_goal_offset=10, chunk_size=1,
+                         loss_step_position="uniform", kappa_low=11, min_goal_offset=10, chunk_size=1,
                          n_action_steps=1, kappa_high=32, loss_steps=0)
     batch = _normalized(policy, ds, _windows(ds, policy.config, 2))
     kappa = torch.tensor([16, 30])
@@ -119,7 +119,7 @@ def test_min_goal_offset_leaves_the_steps_next_to_the_goal_out_of_the_loss(play_
     changed["action"][1, 19] += 0.3  # 10 steps before the goal frame 29: trained
     assert not torch.allclose(policy.forward(changed)[0], loss)
     with pytest.raises(ValueError, match="need 0 <= min_goal_offset < kappa_low, got min_goal_offset=17, kappa_low=17"):
-        PreTrainedConfig.get_choice_class("gcbc")(min_goal_offset=17)
+        PreTrainedConfig.get_choice_class("lmp")(min_goal_offset=17)
 
 
 @pytest.mark.parametrize("kind", ["lmp", "gcbc", "bc"])
@@ -315,8 +315,8 @@ def test_loss_on_drawn_steps_estimates_the_loss_on_every_step(kind, play_root):
 def test_loss_at_the_window_start_trains_its_first_step_only(kind, play_root):
     """`loss_step_position="start"`: the loss is the first step's chunk against the window's goal, whatever the
     window's later steps hold; a window with one eligible step has the every-step loss."""
-    policy, ds = _policy(kind, play_root, "t/play", policy_network="mlp", kappa_high=32, min_goal_offset=16,
-                         loss_steps=1, loss_step_position="start", chunk_size=4, n_action_steps=4)
+    policy, ds = _policy(kind, play_root, "t/play", policy_network="mlp", kappa_low=17, kappa_high=32,
+                         min_goal_offset=16, loss_steps=1, loss_step_position="start", chunk_size=4, n_action_steps=4)
     batch = _normalized(policy, ds, _windows(ds, policy.config, 3))
     kappa = torch.tensor([17, 30, 32])
     batch["action_is_pad"] = torch.arange(33)[None, :] >= kappa[:, None]

@@ -353,7 +353,8 @@ class RecipeConfig(LfpConfig):
 
 @dataclass
 class PlayRecipeConfig(RecipeConfig):
-    """Base of the play policies (lmp, gcbc), so the two differ only by the plan; not registered itself.
+    """Base of the play policies (lmp, gcbc), so the two differ only by the plan and gcbc's windows (GCBCConfig);
+    not registered itself.
 
     On top of RecipeConfig, what the play trials of results/recipe/ chose on validation cases: the network fed
     goal - state, trained on steps at least 16 steps before their goal (session 2's head-to-head); windows bounded

@@ -16,5 +16,16 @@ from lerobot_lfp.policies.common.configuration_lfp import PlayRecipeConfig
 @PreTrainedConfig.register_subclass("gcbc")
 @dataclass
 class GCBCConfig(PlayRecipeConfig):
-    """Everything it needs is in PlayRecipeConfig and LfpConfig."""
+    """PlayRecipeConfig's recipe, with windows that may end close to their goal.
+
+    Twenty-first session (results/recipe/README.md): lmp's windows start at least 17 frames before their goal, so no
+    trained (state, goal) pair is the last 16 frames of an approach with the change it ends in as the goal, and
+    without a plan gcbc's commands there stop short (the next command 3 mm higher than the operator's, 4-8 frames
+    before a press). Windows from 2 frames (the chunk's actions past the goal stay out of the loss) gave gcbc 68.8%
+    against 56.5% on three seeds at 6,000 steps (buttons 59 against 27 of 72); lmp tied with them (85.1 against
+    86.8% on two seeds) and keeps its windows, so the two differ by these two fields as well as the plan.
+    """
+
+    kappa_low: int = 2
+    min_goal_offset: int = 1
 

@@ -1,0 +1,27 @@
+#!/bin/bash
+# The twenty-first session's trial (results/recipe/README.md, "Twenty-first session"), on the study's play, 8
+# validation cases a task (144 episodes): near-goal windows. Scene-change windows start at least kappa_low = 17
+# frames before their goal and the trained step sits at least min_goal_offset = 16 frames before it, so no trained
+# (state, goal) pair is the last 16 frames of an approach with the change it ends in as the goal: the hand 3 cm
+# above a button, a drawer 6 mm from its goal. `kappa_low=2 min_goal_offset=1` lets windows end at the first scene
+# change at least 2 frames ahead (the chunk's actions past the goal are masked out of the loss, as before). Against
+# the nineteenth session's rows lmp_quat_s* / gcbc_quat_s* (results/recipe/trials_session19.jsonl: today's defaults,
+# 6,000 steps, validated at 3,000 and 6,000; the code path is the same). The policies are saved under
+# outputs/recipe/session21/.
+#
+#   bash benchmarks/recipe_session21.sh <study work dir with data/play, the nineteenth session's rows used outputs/reproduce/state18> \
+#       [log, default outputs/recipe/trials_session21.jsonl]
+set -euo pipefail
+WORK=${1:?the study work dir (its data/play is the trials play)}
+LOG=${2:-outputs/recipe/trials_session21.jsonl}
+SAVE=outputs/recipe/session21
+source "$(dirname "$0")/recipe_trial.sh"
+NEAR=(--set kappa_low=2 --set min_goal_offset=1)
+trial lmp_near_s0 lmp 0 6000 "3000 6000" "${NEAR[@]}" &
+{ trial gcbc_near_s0 gcbc 0 6000 "3000 6000" "${NEAR[@]}"; trial gcbc_near_s1 gcbc 1 6000 "3000 6000" "${NEAR[@]}"; } &
+wait
+# Second round: lmp's second seed; gcbc's third seed, with today's defaults beside it (the nineteenth session has no
+# gcbc seed-2 row with signed quaternions).
+trial lmp_near_s1 lmp 1 6000 "3000 6000" "${NEAR[@]}" &
+{ trial gcbc_near_s2 gcbc 2 6000 "3000 6000" "${NEAR[@]}"; trial gcbc_default_s2 gcbc 2 6000 "3000 6000"; } &
+wait
