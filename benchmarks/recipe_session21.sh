@@ -17,11 +17,23 @@ LOG=${2:-outputs/recipe/trials_session21.jsonl}
 SAVE=outputs/recipe/session21
 source "$(dirname "$0")/recipe_trial.sh"
 NEAR=(--set kappa_low=2 --set min_goal_offset=1)
+LMP_WINDOWS=(--set kappa_low=17 --set min_goal_offset=16)  # lmp's (and gcbc's before this trial)
 trial lmp_near_s0 lmp 0 6000 "3000 6000" "${NEAR[@]}" &
 { trial gcbc_near_s0 gcbc 0 6000 "3000 6000" "${NEAR[@]}"; trial gcbc_near_s1 gcbc 1 6000 "3000 6000" "${NEAR[@]}"; } &
 wait
 # Second round: lmp's second seed; gcbc's third seed, with today's defaults beside it (the nineteenth session has no
-# gcbc seed-2 row with signed quaternions).
+# gcbc seed-2 row with signed quaternions). gcbc's default windows are the near-goal ones since this trial, so its
+# row "gcbc_default_s2" (the windows it had when it ran) pins the former ones.
 trial lmp_near_s1 lmp 1 6000 "3000 6000" "${NEAR[@]}" &
-{ trial gcbc_near_s2 gcbc 2 6000 "3000 6000" "${NEAR[@]}"; trial gcbc_default_s2 gcbc 2 6000 "3000 6000"; } &
+{ trial gcbc_near_s2 gcbc 2 6000 "3000 6000" "${NEAR[@]}"; trial gcbc_default_s2 gcbc 2 6000 "3000 6000" "${LMP_WINDOWS[@]}"; } &
 wait
+# Third round (beside the study's gcbc jobs, one lane): lmp on 30 min of the same play (its first 10 episodes, the
+# ablation's budget), 5,000 steps as the ablation trains it, today's windows against near-goal ones.
+trial lmp30_default_s0 lmp 0 5000 "2500 5000" --play-episodes 10
+trial lmp30_near_s0 lmp 0 5000 "2500 5000" --play-episodes 10 "${NEAR[@]}"
+trial lmp30_default_s1 lmp 1 5000 "2500 5000" --play-episodes 10
+trial lmp30_near_s1 lmp 1 5000 "2500 5000" --play-episodes 10 "${NEAR[@]}"
+# Fourth round: does gcbc's 6,000-step gain hold to 15,000 steps? Seed 1 (the largest gain at 6,000), validated at
+# 6,000, 10,000 and 15,000, the near-goal windows (now gcbc's default) against the former ones.
+trial gcbc_near_15k_s1 gcbc 1 15000 "6000 10000" "${NEAR[@]}"
+trial gcbc_lmpwindows_15k_s1 gcbc 1 15000 "6000 10000" "${LMP_WINDOWS[@]}"

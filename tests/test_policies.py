@@ -369,13 +369,13 @@ def test_scene_change_windows_from_lerobots_own_loader(play_root):
     k = raw["observation.state"].shape[1]
     starts = np.arange(48) * k
     caps = scene_change_horizons(raw["observation.state"].reshape(48 * k, -1).numpy(), starts, starts + k,
-                                 *object_thresholds(STATE_NAMES), 17, 120)[starts]
+                                 *object_thresholds(STATE_NAMES), policy.config.kappa_low, 120)[starts]
     valid = ~batch["action_is_pad"]
     assert np.array_equal(policy._scene_change_caps(batch, valid).numpy(), caps)
     assert caps.min() < 120  # some windows hold a scene change
     for _ in range(5):
         kappa = policy.window_outputs(batch)["kappa"]
-        assert (kappa >= 17).all() and (kappa <= torch.from_numpy(caps)).all()
+        assert (kappa >= policy.config.kappa_low).all() and (kappa <= torch.from_numpy(caps)).all()
     no_meta = PreTrainedConfig.get_choice_class("gcbc")(**{**TINY, "window_sampling": "scene_change"})
     no_meta.input_features, no_meta.output_features = policy.config.input_features, policy.config.output_features
     bare = type(policy)(no_meta)

@@ -119,4 +119,4 @@ def test_short_windows_mixed_into_scene_change_ones(play_root):
     with pytest.raises(ValueError, match="short_window_share=0.5 mixes short windows into scene-change"):
         gcbc(short_window_share=0.5, window_sampling="uniform")
     with pytest.raises(ValueError, match="short_kappa_high=10"):
-        gcbc(short_window_share=0.5, short_kappa_high=10)
+        gcbc(short_window_share=0.5, short_kappa_high=10, kappa_low=17)

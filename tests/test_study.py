@@ -32,7 +32,8 @@ def test_smoke_preset_writes_every_artefact(smoke):
     base, _, _ = smoke
     out = base / "results"
     s = json.loads((out / "summary.json").read_text())
-    assert s["preset"] == "smoke" and s["wall_time_s"] > 0
+    assert s["preset"] == "smoke" and s["wall_time_s"] > 0 and len(s["wall_time_sessions_s"]) == 1
+    assert "Measured by one run of" in (out / "README.md").read_text()
     assert set(s["policies"]) == {"lmp", "gcbc", "bc", "mtbc", "lmp_paper", "gcbc_paper", "mpc", "mpc_classifier"}
     for name, pol in s["policies"].items():
         assert list(pol["per_task"]) == list(TASKS), name
@@ -98,6 +99,8 @@ def test_rerunning_a_finished_study_reuses_its_work(smoke, subprocess_env):
     assert "[reproduce] start" not in r.stdout
     after = json.loads((base / "results" / "summary.json").read_text())
     assert after["policies"] == before["policies"] and after["wall_time_s"] >= before["wall_time_s"]
+    assert len(after["wall_time_sessions_s"]) == len(before["wall_time_sessions_s"]) + 1  # a second run of the dir
+    assert f"Measured by {len(after['wall_time_sessions_s'])} runs" in (base / "results" / "README.md").read_text()
 
 
 def test_report_only_rewrites_the_report_from_finished_jobs(smoke, subprocess_env):

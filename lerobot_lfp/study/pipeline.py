@@ -228,14 +228,14 @@ class Study:
             if not report_only:  # the wall time is the study's own; a rewritten report adds nothing to it
                 timing["sessions"].append({"started": t0, "seconds": time.time() - t0})
                 timing_path.write_text(json.dumps(timing, indent=2))
-        wall = sum(s["seconds"] for s in timing["sessions"])
+        sessions = [s["seconds"] for s in timing["sessions"]]  # one per run of this work dir that ran jobs or not
         from lerobot_lfp.study.report import write_report
 
         names = ["lmp", "gcbc", "mtbc", "bc", "ablation", *[f"{t}_paper" for t in self.p.paper_recipe_policies]]
         names += [n for n in (*sorted(o for o in optional if o.startswith("chains_")), *mpc_names(self.p.mpc_goals))
                   if self.eval_out(n).exists()]
         evals = {n: json.loads(self.eval_out(n).read_text()) for n in names}
-        return write_report(self, evals, analysis, wall, command)
+        return write_report(self, evals, analysis, sessions, command)
 
 
 def mpc_names(goals) -> list[str]:

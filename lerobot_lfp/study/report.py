@@ -46,7 +46,8 @@ def _paper_steps(p: dict) -> str:
     return f"{steps:,} steps each" if steps else "the same steps as each type's defaults"
 
 
-def summarize(evals: dict, analysis: dict, study, wall: float, command: str) -> dict:
+def summarize(evals: dict, analysis: dict, study, sessions: list[float], command: str) -> dict:
+    """`sessions`: the seconds of each run of the work dir (a resumed study has several)."""
     p = study.p
     policies = {}
     paper_names = [f"{t}_paper" for t in getattr(p, "paper_recipe_policies", ()) if f"{t}_paper" in evals]
@@ -82,7 +83,8 @@ def summarize(evals: dict, analysis: dict, study, wall: float, command: str) -> 
         b["steps_per_data_minute"] = round(b["steps"] / max(b["data_minutes"], 1e-9), 1)
     cov = analysis["coverage"]["comparison"]
     summary = {
-        "preset": p.name, "command": command, "wall_time_s": round(wall, 1), "preset_config": p.to_dict(),
+        "preset": p.name, "command": command, "wall_time_s": round(sum(sessions), 1),
+        "wall_time_sessions_s": [round(x, 1) for x in sessions], "preset_config": p.to_dict(),
         "seeds": {"collection": p.seed, "training": p.seed, "test_cases": "seeds 0..n-1 of split 'test'",
                   "validation_cases": "seeds 0..n-1 of split 'val'"},
         "versions": versions(),
@@ -197,12 +199,24 @@ def figures(out: Path, s: dict, analysis: dict) -> dict[str, str]:
     return files
 
 
+def measured_by(s: dict) -> list[str]:
+    n = len(s.get("wall_time_sessions_s", [s["wall_time_s"]]))
+    return ["Measured by one run of"] if n <= 1 else [f"Measured by {n} runs of the same work dir (a resumed study; "
+                                                       "the notes below say what each ran), each"]
+
+
+def wall_parts(s: dict) -> str:
+    """" in all (runs of a, b min)" when the work dir was run more than once: the sum is not one run's time."""
+    parts = s.get("wall_time_sessions_s", [])
+    return "" if len(parts) <= 1 else " in all (runs of " + ", ".join(f"{x / 60:.1f}" for x in parts) + " min)"
+
+
 def markdown(s: dict, files: dict[str, str]) -> str:
     p, pol = s["preset_config"], s["policies"]
     paper = s["paper"]["state"] if not p["cameras"] else s["paper"]["pixels"]
     L = [f"# The study, preset `{s['preset']}`", "",
-         "Measured by one run of", "", "```", s["command"], "```", "",
-         f"Wall time: **{s['wall_time_s'] / 60:.1f} min** on this machine ({s['versions']['python']}, "
+         *measured_by(s), "", "```", s["command"], "```", "",
+         f"Wall time: **{s['wall_time_s'] / 60:.1f} min**{wall_parts(s)} on this machine ({s['versions']['python']}, "
          f"lerobot {s['versions']['lerobot']}, torch {s['versions']['torch']}, mujoco {s['versions']['mujoco']}, "
          f"commit {s['versions']['git_commit']}). Seeds: collection and training {s['seeds']['collection']}; "
          f"test cases {s['seeds']['test_cases']}; checkpoints chosen on {s['seeds']['validation_cases']} "
@@ -349,10 +363,10 @@ def markdown(s: dict, files: dict[str, str]) -> str:
     return "\n".join(L)
 
 
-def write_report(study, evals: dict, analysis: dict, wall: float, command: str) -> dict:
+def write_report(study, evals: dict, analysis: dict, sessions: list[float], command: str) -> dict:
     out = study.out
     out.mkdir(parents=True, exist_ok=True)
-    s = summarize(evals, analysis, study, wall, command)
+    s = summarize(evals, analysis, study, sessions, command)
     files = figures(out, s, analysis)
     notes = out / "NOTES.md"  # hand-written findings, kept across reruns and appended to the README
     text = markdown(s, files) + (("\n" + notes.read_text()) if notes.exists() else "")

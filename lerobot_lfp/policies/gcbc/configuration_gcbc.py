@@ -23,7 +23,8 @@ class GCBCConfig(PlayRecipeConfig):
     without a plan gcbc's commands there stop short (the next command 3 mm higher than the operator's, 4-8 frames
     before a press). Windows from 2 frames (the chunk's actions past the goal stay out of the loss) gave gcbc 68.8%
     against 56.5% on three seeds at 6,000 steps (buttons 59 against 27 of 72); lmp tied with them (85.1 against
-    86.8% on two seeds) and keeps its windows, so the two differ by these two fields as well as the plan.
+    86.8% on two seeds) and keeps its windows, so the two differ by these two fields as well as the plan. At the
+    study's 30,000 steps the gain was gone (validation level, test 65.3 against 70.3%: results/state/NOTES.md).
     """
 
     kappa_low: int = 2
