@@ -200,13 +200,15 @@ def figures(out: Path, s: dict, analysis: dict) -> dict[str, str]:
 
 
 def measured_by(s: dict) -> list[str]:
+    """The report's opening words: one run, or several runs of a resumed work dir."""
     n = len(s.get("wall_time_sessions_s", [s["wall_time_s"]]))
     return ["Measured by one run of"] if n <= 1 else [f"Measured by {n} runs of the same work dir (a resumed study; "
                                                        "the notes below say what each ran), each"]
 
 
 def wall_parts(s: dict) -> str:
-    """" in all (runs of a, b min)" when the work dir was run more than once: the sum is not one run's time."""
+    """The " in all (runs of a, b min)" after the wall time of a work dir run more than once: the sum is not one
+    run's time."""
     parts = s.get("wall_time_sessions_s", [])
     return "" if len(parts) <= 1 else " in all (runs of " + ", ".join(f"{x / 60:.1f}" for x in parts) + " min)"
 
