@@ -26,7 +26,7 @@ class CaseTrace:
     close_dist: float | None = None
     nearest: float = float("inf")
     furthest: float = -float("inf")
-    nearest_drawer: float = float("inf")
+    lowest_drawer: float = float("inf")
     last_drawer: float | None = None
     last_hand: np.ndarray | None = None
 
@@ -53,13 +53,16 @@ def main() -> None:
         def on_step(step: int, t=t) -> None:
             t.nearest = min(t.nearest, handle_distance(scene))
             t.furthest = max(t.furthest, float(scene.drawer))
-            t.nearest_drawer = min(t.nearest_drawer, float(scene.drawer))
+            t.lowest_drawer = min(t.lowest_drawer, float(scene.drawer))
             t.last_drawer, t.last_hand = float(scene.drawer), scene.tcp_pos.copy()
 
         win, steps = ro.run(obs, on_action, on_step)
         wins += win
+        if t.last_drawer is None:  # ended on its first step: no scene of this case was seen after a step
+            print(f"case {seed}: success={win} steps={steps}", flush=True)
+            continue
         print(f"case {seed}: success={win} steps={steps} drawer start={start:.3f} goal={goal:.3f} "
-              f"range=({t.nearest_drawer:.3f}, {t.furthest:.3f}) last={t.last_drawer:.3f} "
+              f"range=({t.lowest_drawer:.3f}, {t.furthest:.3f}) last={t.last_drawer:.3f} "
               f"first_close={t.grip.first_close} dist_at_close="
               f"{None if t.close_dist is None else round(t.close_dist, 3)} nearest_to_handle={t.nearest:.3f} "
               f"hand_end={np.round(t.last_hand, 3).tolist()} grip_flips={t.grip.flips}", flush=True)

@@ -2,8 +2,8 @@
 # The twenty-first session's trial (results/recipe/README.md, "Twenty-first session"), on the study's play, 8
 # validation cases a task (144 episodes): near-goal windows. Scene-change windows start at least kappa_low = 17
 # frames before their goal and the trained step sits at least min_goal_offset = 16 frames before it, so no trained
-# (state, goal) pair is the last 16 frames of an approach with the change it ends in as the goal: the hand 3 cm
-# above a button, a drawer 6 mm from its goal. `kappa_low=2 min_goal_offset=1` lets windows end at the first scene
+# (state, goal) pair is the last 16 frames of an approach with the change it ends in as the goal (the hand a few
+# centimetres above a button). `kappa_low=2 min_goal_offset=1` lets windows end at the first scene
 # change at least 2 frames ahead (the chunk's actions past the goal are masked out of the loss, as before). Against
 # the nineteenth session's rows lmp_quat_s* / gcbc_quat_s* (results/recipe/trials_session19.jsonl: today's defaults,
 # 6,000 steps, validated at 3,000 and 6,000; the code path is the same). The policies are saved under

@@ -199,26 +199,21 @@ def figures(out: Path, s: dict, analysis: dict) -> dict[str, str]:
     return files
 
 
-def measured_by(s: dict) -> list[str]:
-    """The report's opening words: one run, or several runs of a resumed work dir."""
-    n = len(s.get("wall_time_sessions_s", [s["wall_time_s"]]))
-    return ["Measured by one run of"] if n <= 1 else [f"Measured by {n} runs of the same work dir (a resumed study; "
-                                                       "the notes below say what each ran), each"]
-
-
-def wall_parts(s: dict) -> str:
-    """The " in all (runs of a, b min)" after the wall time of a work dir run more than once: the sum is not one
-    run's time."""
-    parts = s.get("wall_time_sessions_s", [])
-    return "" if len(parts) <= 1 else " in all (runs of " + ", ".join(f"{x / 60:.1f}" for x in parts) + " min)"
+def run_seconds(s: dict) -> list[float]:
+    """Each run's seconds of the work dir the report came from (a summary from before they were kept: one run)."""
+    return s.get("wall_time_sessions_s") or [s["wall_time_s"]]
 
 
 def markdown(s: dict, files: dict[str, str]) -> str:
     p, pol = s["preset_config"], s["policies"]
     paper = s["paper"]["state"] if not p["cameras"] else s["paper"]["pixels"]
+    runs = run_seconds(s)
     L = [f"# The study, preset `{s['preset']}`", "",
-         *measured_by(s), "", "```", s["command"], "```", "",
-         f"Wall time: **{s['wall_time_s'] / 60:.1f} min**{wall_parts(s)} on this machine ({s['versions']['python']}, "
+         "Measured by one run of" if len(runs) == 1 else f"Measured by {len(runs)} runs of the same work dir (a "
+         "resumed study; the notes below say what each ran), each", "", "```", s["command"], "```", "",
+         f"Wall time: **{s['wall_time_s'] / 60:.1f} min**"
+         + ("" if len(runs) == 1 else " in all (runs of " + ", ".join(f"{x / 60:.1f}" for x in runs) + " min)")
+         + f" on this machine ({s['versions']['python']}, "
          f"lerobot {s['versions']['lerobot']}, torch {s['versions']['torch']}, mujoco {s['versions']['mujoco']}, "
          f"commit {s['versions']['git_commit']}). Seeds: collection and training {s['seeds']['collection']}; "
          f"test cases {s['seeds']['test_cases']}; checkpoints chosen on {s['seeds']['validation_cases']} "
