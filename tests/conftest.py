@@ -3,6 +3,7 @@
 import atexit
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -39,9 +40,36 @@ def subprocess_env() -> dict:
     return env
 
 
+def run_bounded(cmd: list[str], env: dict, timeout: float) -> subprocess.CompletedProcess:
+    """`subprocess.run(cmd, capture_output=True, text=True)` whose timeout holds for everything the command starts.
+
+    The command runs in its own process group. Past `timeout` every Python process in it (collection's pool workers
+    too) prints its threads' stacks (faulthandler, on SIGABRT) and the group is killed; the test fails with those
+    stacks. Plain `subprocess.run` kills the child alone, so a hung grandchild or a stuck child gave no trace at all:
+    CI once sat in an image collection until its 90 minutes ran out."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**env, "PYTHONFAULTHANDLER": "1"}, start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        out, err = "", ""
+        for sig in (signal.SIGABRT, signal.SIGKILL):
+            try:
+                os.killpg(proc.pid, sig)
+            except ProcessLookupError:
+                pass
+            try:
+                out, err = proc.communicate(timeout=30)
+                break
+            except subprocess.TimeoutExpired:
+                continue
+        pytest.fail(f"{' '.join(cmd)} ran past {timeout} s; its processes' stacks and stderr:\n{err[-40000:]}")
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
+
+
 def collect_play(bin_dir: Path, env: dict, root: Path, *args: str) -> None:
     cmd = [str(bin_dir / "lerobot-lfp"), "collect", "play", "--root", str(root), "--no-progress", *args]
-    proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+    proc = run_bounded(cmd, env, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
 
 
@@ -57,8 +85,9 @@ def play_root(tmp_path_factory, bin_dir, subprocess_env) -> Path:
 @pytest.fixture(scope="session")
 def image_root(tmp_path_factory, bin_dir, subprocess_env) -> Path:
     root = tmp_path_factory.mktemp("windows_img") / "play"
+    # One process: the pool with cameras is tested in test_collect.py; here it hung twice in CI (see run_bounded).
     collect_play(bin_dir, subprocess_env, root, "--minutes", "0.2", "--episode-minutes", "0.1", "--seed", "2",
-                 "--repo-id", "test/img", "--image-size", "32")
+                 "--repo-id", "test/img", "--image-size", "32", "--workers", "1")
     return root
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import run_bounded
 
 
 def _lfp(bin_dir: Path, *args: str) -> list[str]:
@@ -21,7 +22,19 @@ def _load(root: Path, repo_id: str):
 
 
 def _run(cmd, env, timeout=600):
-    return subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=timeout)
+    return run_bounded(cmd, env, timeout)
+
+
+def test_a_collection_past_its_timeout_fails_with_the_stacks_of_all_its_processes(tmp_path, bin_dir, subprocess_env):
+    """What CI shows if a collection hangs: the parent's and each pool worker's Python stacks, none left running."""
+    # 6 min of play with cameras takes about 60 s on an idle machine (1.5 min took 18 s, too close to the timeout)
+    cmd = _lfp(bin_dir, "collect", "play", "--minutes", "6", "--episode-minutes", "0.5", "--image-size", "32",
+               "--workers", "2", "--no-progress", "--root", str(tmp_path / "slow"))
+    with pytest.raises(pytest.fail.Exception, match="ran past 20 s") as failure:
+        run_bounded(cmd, subprocess_env, timeout=20)
+    message = str(failure.value)
+    assert message.count("Fatal Python error: Aborted") >= 3, message[-3000:]  # the collection and its two workers
+    assert "spawn_main" in message and "lerobot_lfp/cli.py" in message, message[-3000:]
 
 
 def test_play_state_only_dataset(tmp_path, bin_dir, subprocess_env):
