@@ -437,7 +437,8 @@ def test_gmm_head_trains_ignores_actions_past_the_goal_and_decodes_a_component(p
 @pytest.mark.parametrize("steps", [500, 3000])
 def test_cosine_schedule_warms_up_and_ends_at_one_percent_whatever_the_run_length(steps):
     cfg = PreTrainedConfig.get_choice_class("gcbc")(lr_schedule="cosine", lr_warmup_fraction=0.1)
-    assert PreTrainedConfig.get_choice_class("gcbc")().get_scheduler_preset() is None  # constant by default
+    assert PreTrainedConfig.get_choice_class("lmp")().get_scheduler_preset() is None  # lmp: constant by default
+    assert PreTrainedConfig.get_choice_class("gcbc")().lr_schedule == "cosine"  # gcbc: decays (twenty-second session)
     opt = torch.optim.Adam([torch.nn.Parameter(torch.zeros(1))], lr=cfg.optimizer_lr)
     schedule = cfg.get_scheduler_preset().build(opt, steps)
     lrs = []
