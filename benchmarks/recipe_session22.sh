@@ -24,3 +24,6 @@ wait
 { trial gcbc_cosine_15k_s2 gcbc 2 15000 "6000 10000" --set lr_schedule=cosine
   trial lmp30_cosine_s0 lmp 0 5000 "2500" --play-episodes 10 --set lr_schedule=cosine; } &
 wait
+# Third round (beside the study's gcbc jobs, one lane): lmp on 30 min of play with the cosine schedule, the second
+# seed. (A 10,000-step seed-0 run after it was cut off by a machine restart and not rerun.)
+trial lmp30_cosine_s1 lmp 1 5000 "2500" --play-episodes 10 --set lr_schedule=cosine
