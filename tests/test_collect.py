@@ -1,6 +1,7 @@
 """`lerobot-lfp collect`: real datasets on disk, loaded offline by LeRobot; kills lose at most one episode."""
 
 import json
+import os
 import signal
 import subprocess
 import time
@@ -35,6 +36,36 @@ def test_a_collection_past_its_timeout_fails_with_the_stacks_of_all_its_processe
     message = str(failure.value)
     assert message.count("Fatal Python error: Aborted") >= 3, message[-3000:]  # the collection and its two workers
     assert "spawn_main" in message and "lerobot_lfp/cli.py" in message, message[-3000:]
+
+
+def _children(pid: int) -> list[int]:
+    return [int(c) for t in Path(f"/proc/{pid}/task").iterdir() for c in (t / "children").read_text().split()]
+
+
+def test_a_collection_whose_worker_dies_stops_with_an_error_instead_of_waiting(tmp_path, bin_dir, subprocess_env):
+    """A pool worker killed mid-episode (the OOM killer, a crash in the renderer) ends the collection with an error
+    that names --resume; with multiprocessing.Pool the collection waited for the lost episode forever."""
+    cmd = _lfp(bin_dir, "collect", "play", "--minutes", "3", "--episode-minutes", "0.5", "--image-size", "32",
+               "--workers", "2", "--no-progress", "--root", str(tmp_path / "broken"))
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=subprocess_env,
+                            start_new_session=True)
+    try:
+        deadline = time.time() + 120
+        workers: list[int] = []
+        while len(workers) < 2 and time.time() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+            workers = [c for c in _children(proc.pid) if b"spawn_main" in Path(f"/proc/{c}/cmdline").read_bytes()]
+        assert len(workers) == 2, f"the collection never ran two workers (exit {proc.poll()})"
+        time.sleep(1.0)  # both inside their first episode (one takes several seconds)
+        os.kill(workers[0], signal.SIGKILL)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 1, err[-3000:]
+    assert "a collection worker died" in err and "--resume" in err, err[-3000:]
+    survivor = Path(f"/proc/{workers[1]}/cmdline")
+    assert not survivor.exists() or b"spawn_main" not in survivor.read_bytes(), "the other worker was left running"
 
 
 def test_play_state_only_dataset(tmp_path, bin_dir, subprocess_env):

@@ -7,8 +7,11 @@ writes in episode order with `EpisodeWriter`, which keeps every completed episod
 
 from __future__ import annotations
 
+import faulthandler
 import math
 import multiprocessing as mp
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -298,18 +301,25 @@ def collect(
             smoothing=0.1,
             dynamic_ncols=True,
         )
+        # An executor, not multiprocessing.Pool: a worker that dies (killed, or crashed in the renderer) breaks the
+        # executor and the collection stops with an error, where Pool.imap waited for its lost episode forever.
+        # faulthandler: a worker that crashes prints its Python stack first.
         ctx = mp.get_context("spawn" if cameras else "fork")
-        pool = ctx.Pool(workers) if workers > 1 else None
+        pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=faulthandler.enable) if workers > 1 else None
         try:
-            results = pool.imap(_run_spec, todo) if pool else map(_run_spec, todo)
+            results = pool.map(_run_spec, todo) if pool else map(_run_spec, todo)
             for spec, frames, task in results:
                 writer.write_episode(frames, task)
                 bar.update(1 if demos else spec.frames)
+        except BrokenProcessPool as e:
+            raise RuntimeError(
+                f"a collection worker died (killed, e.g. out of memory, or crashed: a crash's stack is printed above) "
+                f"with {writer.num_episodes} of {len(specs)} episodes written to {root}; every written episode is "
+                f"kept: rerun with --resume to go on from there") from e
         finally:
             bar.close()
             if pool is not None:
-                pool.terminate()
-                pool.join()
+                pool.shutdown(wait=True, cancel_futures=True)
         summary = {"episodes": writer.num_episodes, "frames": writer.num_frames}
     if card is not None:
         write_dataset_card(root, repo_id, {**card, **summary, "cameras": list(cameras), "image_size": image_size})
