@@ -6,7 +6,8 @@
 # network. Observation noise as augmentation: N(0, 0.1) on the normalised state while training (calvin_agent uses
 # 0.01; 0.01 tied on 180 min of play in the seventh session, 0.01-0.03 lost on a plain MLP's 100 demos), against
 # today's defaults on the same seeds, rerun beside it (the play is collected afresh this session).
-# The policies are saved under outputs/recipe/session23/.
+# Ran: the first round, stopped after its 2,500-step validation (37.5 / 33.3% against the defaults' 60.4 / 72.2% of
+# the twenty-first session); the second round was not run. The policies are saved under outputs/recipe/session23/.
 #
 #   bash benchmarks/recipe_session23.sh <study work dir with data/play: outputs/reproduce/state23> \
 #       [log, default outputs/recipe/trials_session23.jsonl]
