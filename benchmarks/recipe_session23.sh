@@ -4,7 +4,7 @@
 # episodes, 5,000 steps, validated at 2,500 and 5,000) is 15 points behind BC, and trained longer it gets worse
 # (sixteenth session: 63.9% at 5,000, 55.6 / 62.0% at 10,000 / 15,000), the signature of too little data for the
 # network. Observation noise as augmentation: N(0, 0.1) on the normalised state while training (calvin_agent uses
-# 0.01; 0.01 tied on 180 min of play in the seventh session, 0.01-0.03 lost on a plain MLP's 100 demos), against
+# 0.01; 0.01 tied for gcbc on 60 min of play in the seventh session, 0.01-0.03 lost on a plain MLP's 100 demos), against
 # today's defaults on the same seeds, rerun beside it (the play is collected afresh this session).
 # Ran: the first round, stopped after its 2,500-step validation (37.5 / 33.3% against the defaults' 60.4 / 72.2% of
 # the twenty-first session); the second round was not run. The policies are saved under outputs/recipe/session23/.

@@ -38,8 +38,16 @@ def test_a_collection_past_its_timeout_fails_with_the_stacks_of_all_its_processe
     assert "spawn_main" in message and "lerobot_lfp/cli.py" in message, message[-3000:]
 
 
-def _children(pid: int) -> list[int]:
-    return [int(c) for t in Path(f"/proc/{pid}/task").iterdir() for c in (t / "children").read_text().split()]
+def _pool_workers(pid: int) -> list[int]:
+    """The spawned pool workers among `pid`'s children (Linux /proc); a child gone while read is skipped."""
+    workers = []
+    for child in (int(c) for t in Path(f"/proc/{pid}/task").iterdir() for c in (t / "children").read_text().split()):
+        try:
+            if b"spawn_main" in Path(f"/proc/{child}/cmdline").read_bytes():
+                workers.append(child)
+        except FileNotFoundError:
+            pass
+    return workers
 
 
 def test_a_collection_whose_worker_dies_stops_with_an_error_instead_of_waiting(tmp_path, bin_dir, subprocess_env):
@@ -54,7 +62,7 @@ def test_a_collection_whose_worker_dies_stops_with_an_error_instead_of_waiting(t
         workers: list[int] = []
         while len(workers) < 2 and time.time() < deadline and proc.poll() is None:
             time.sleep(0.2)
-            workers = [c for c in _children(proc.pid) if b"spawn_main" in Path(f"/proc/{c}/cmdline").read_bytes()]
+            workers = _pool_workers(proc.pid)
         assert len(workers) == 2, f"the collection never ran two workers (exit {proc.poll()})"
         time.sleep(1.0)  # both inside their first episode (one takes several seconds)
         os.kill(workers[0], signal.SIGKILL)
