@@ -7,6 +7,8 @@ import signal
 import subprocess
 import sys
 import tempfile
+import threading
+import time
 from pathlib import Path
 
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
@@ -40,29 +42,64 @@ def subprocess_env() -> dict:
     return env
 
 
+def _stat(pid: int) -> tuple[str, int] | None:
+    """(state, process group) of `pid` from /proc, or None once it is gone."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (FileNotFoundError, ProcessLookupError, IndexError):
+        return None
+    return fields[0], int(fields[2])
+
+
+def _group(pgid: int) -> list[int]:
+    """The live processes of process group `pgid`, its leader first."""
+    members = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            stat = _stat(int(entry.name))
+            if stat is not None and stat[1] == pgid and stat[0] != "Z":
+                members.append(int(entry.name))
+    return sorted(members, key=lambda pid: (pid != pgid, pid))
+
+
+def _abort_one_by_one(pgid: int, wait: float = 10.0) -> None:
+    """SIGABRT to each process of the group in turn, waiting for each to die before the next: faulthandler writes a
+    stack in many small writes, so processes aborted together interleave their stacks in the shared stderr pipe
+    (CI once counted two "Fatal Python error: Aborted" where three processes had printed)."""
+    for pid in _group(pgid):
+        try:
+            os.kill(pid, signal.SIGABRT)
+        except ProcessLookupError:
+            continue
+        deadline = time.monotonic() + wait
+        while time.monotonic() < deadline and (_stat(pid) or ("Z", 0))[0] != "Z":
+            time.sleep(0.05)
+
+
 def run_bounded(cmd: list[str], env: dict, timeout: float) -> subprocess.CompletedProcess:
     """`subprocess.run(cmd, capture_output=True, text=True)` whose timeout holds for everything the command starts.
 
     The command runs in its own process group. Past `timeout` every Python process in it (collection's pool workers
-    too) prints its threads' stacks (faulthandler, on SIGABRT) and the group is killed; the test fails with those
-    stacks. Plain `subprocess.run` kills the child alone, so a hung grandchild or a stuck child gave no trace at all:
-    CI once sat in an image collection until its 90 minutes ran out."""
+    too) prints its threads' stacks (faulthandler, on SIGABRT; one process after the other, the command first) and
+    the group is killed; the test fails with those stacks. Plain `subprocess.run` kills the child alone, so a hung
+    grandchild or a stuck child gave no trace at all: CI once sat in an image collection until its 90 minutes ran
+    out."""
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**env, "PYTHONFAULTHANDLER": "1"}, start_new_session=True)
     try:
         out, err = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
-        out, err = "", ""
-        for sig in (signal.SIGABRT, signal.SIGKILL):
-            try:
-                os.killpg(proc.pid, sig)
-            except ProcessLookupError:
-                pass
-            try:
-                out, err = proc.communicate(timeout=30)
-                break
-            except subprocess.TimeoutExpired:
-                continue
+        # the pipes are read while the processes print their stacks: a full pipe would block a dying process
+        output: list[str] = []
+        reader = threading.Thread(target=lambda: output.extend(proc.communicate()), daemon=True)
+        reader.start()
+        _abort_one_by_one(proc.pid)
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        reader.join(timeout=30)
+        err = output[1] if output else "(the command's stderr could not be read within 30 s of killing it)"
         pytest.fail(f"{' '.join(cmd)} ran past {timeout} s; its processes' stacks and stderr:\n{err[-40000:]}")
     return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
 

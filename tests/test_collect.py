@@ -28,11 +28,12 @@ def _run(cmd, env, timeout=600):
 
 def test_a_collection_past_its_timeout_fails_with_the_stacks_of_all_its_processes(tmp_path, bin_dir, subprocess_env):
     """What CI shows if a collection hangs: the parent's and each pool worker's Python stacks, none left running."""
-    # 6 min of play with cameras takes about 60 s on an idle machine (1.5 min took 18 s, too close to the timeout)
+    # 6 min of play with cameras takes about 60 s on an idle machine (1.5 min took 18 s, too close to the timeout); the
+    # processes print their stacks one after the other, so the count below holds however their writes would interleave
     cmd = _lfp(bin_dir, "collect", "play", "--minutes", "6", "--episode-minutes", "0.5", "--image-size", "32",
                "--workers", "2", "--no-progress", "--root", str(tmp_path / "slow"))
-    with pytest.raises(pytest.fail.Exception, match="ran past 20 s") as failure:
-        run_bounded(cmd, subprocess_env, timeout=20)
+    with pytest.raises(pytest.fail.Exception, match="ran past 30 s") as failure:
+        run_bounded(cmd, subprocess_env, timeout=30)
     message = str(failure.value)
     assert message.count("Fatal Python error: Aborted") >= 3, message[-3000:]  # the collection and its two workers
     assert "spawn_main" in message and "lerobot_lfp/cli.py" in message, message[-3000:]
