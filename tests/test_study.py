@@ -309,3 +309,14 @@ def test_demo_resets_delay_what_later_episodes_reach():
     assert cmp["cells"]["demos_with_resets"] == 1  # 10 s in: episode 2 has not started yet
     with pytest.raises(ValueError, match="episode_lengths summing to the 300 frames"):
         coverage_curve(s, fps=30, reset_seconds=5.0, episode_lengths=[100, 100])
+
+
+def test_checkpoint_choice_breaks_ties_to_the_later_one_even_when_the_averages_differ_in_the_last_bits():
+    from lerobot_lfp.study.eval_job import best_index
+
+    # the twenty-fourth session's lmp: 94 of 108 validation episodes at 15,000 and at 25,000 steps
+    assert best_index([0.7962962962962963, 0.8703703703703705, 0.8425925925925926, 0.8703703703703703]) == 3
+    assert best_index([0.5, 0.75, 0.7]) == 1
+    assert best_index([0.5]) == 0
+    with pytest.raises(ValueError, match="no validation results"):
+        best_index([])

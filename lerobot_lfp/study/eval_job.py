@@ -37,8 +37,16 @@ def select(spec: dict, progress: bool = True) -> tuple[str, list[dict]]:
         scores.append({"checkpoint": path, "val_success": r["report"]["average"]["success"]})
         if progress:
             print(f"[{spec['name']}] val {path}: {100 * scores[-1]['val_success']:.1f}%", flush=True)
-    best = max(range(len(scores)), key=lambda i: (scores[i]["val_success"], i))
-    return cands[best], scores
+    return cands[best_index([s["val_success"] for s in scores])], scores
+
+
+def best_index(val_success: list[float]) -> int:
+    """The index of the best validation success, the later one among equals. Successes are averages of per-task
+    rates, so the same number of successes can differ in the last bits with the order of the sum (0.8703703703703705
+    against 0.8703703703703703, twenty-fourth session, where the earlier checkpoint won a tie): compare them rounded."""
+    if not val_success:
+        raise ValueError("no validation results to choose a checkpoint from")
+    return max(range(len(val_success)), key=lambda i: (round(val_success[i], 9), i))
 
 
 def run(spec: dict) -> dict:
