@@ -4,7 +4,8 @@
 # the decaying learning rate gcbc adopted in the twenty-second session (`lr_schedule=cosine`: 2% warm-up, then down to
 # 1% of the rate at the run's last step) against today's constant rate, 15,000 steps of 256 windows, validated at
 # 6,000 / 10,000 / 15,000. Rounds pair the two on one seed, so a stopped run still leaves a fair comparison.
-# Ran: the first round (seed 0); the script was stopped before the second (seed 1) for want of session time.
+# Ran: the first round (seed 0) as here; the second (seed 1) validated at 15,000 only, for want of session time
+# (results/recipe/session24/round2.sh).
 #
 #   bash benchmarks/recipe_session24.sh <study work dir with data/play: outputs/reproduce/state24> \
 #       [log, default outputs/recipe/trials_session24.jsonl]
