@@ -437,8 +437,10 @@ def test_gmm_head_trains_ignores_actions_past_the_goal_and_decodes_a_component(p
 @pytest.mark.parametrize("steps", [500, 3000])
 def test_cosine_schedule_warms_up_and_ends_at_one_percent_whatever_the_run_length(steps):
     cfg = PreTrainedConfig.get_choice_class("gcbc")(lr_schedule="cosine", lr_warmup_fraction=0.1)
-    assert PreTrainedConfig.get_choice_class("lmp")().get_scheduler_preset() is None  # lmp: constant by default
-    assert PreTrainedConfig.get_choice_class("gcbc")().lr_schedule == "cosine"  # gcbc: decays (twenty-second session)
+    # The play policies decay (gcbc since the twenty-second session, lmp since the twenty-fifth); the demo policies and
+    # the paper recipe keep a constant rate.
+    assert [PreTrainedConfig.get_choice_class(t)().lr_schedule for t in ("lmp", "gcbc")] == ["cosine", "cosine"]
+    assert PreTrainedConfig.get_choice_class("bc")().get_scheduler_preset() is None
     opt = torch.optim.Adam([torch.nn.Parameter(torch.zeros(1))], lr=cfg.optimizer_lr)
     schedule = cfg.get_scheduler_preset().build(opt, steps)
     lrs = []

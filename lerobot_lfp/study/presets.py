@@ -24,7 +24,8 @@ PAPER_POLICY_NETWORK = {"policy_network": "rnn", "goal_state_difference": False,
                         "window_sampling": "uniform", "loss_steps": 0, "continuous_loss_weight": 1.0,
                         "loss_step_position": "uniform", "short_window_share": 0.0, "state_embedding_dim": 64,
                         "standardise_goal_difference": False, "optimizer_lr": 0.0002, "relative_targets": "reach",
-                        "goal_ignore": [], "continuous_quaternions": False}
+                        "goal_ignore": [], "continuous_quaternions": False,
+                        "lr_schedule": "constant"}
 PAPER_RECIPE = ["--policy.action_space=absolute", "--policy.gripper_head=continuous",
                 "--policy.action_head=logistic_mixture", "--policy.num_mixtures=10", "--policy.num_bins=256",
                 "--policy.mixture_init_log_scale=0.0", "--policy.mixture_log_scale_min=-7.0",

@@ -390,6 +390,10 @@ class PlayRecipeConfig(RecipeConfig):
     # the rotations' validation cases do. Signed like the current state, lmp rose from 76.0 to 86.8% on two seeds at
     # 6,000 steps (the rotations 9 to 26 of 32).
     continuous_quaternions: bool = True
+    # A rate that decays over the run (2% warm-up, then down to 1% of `optimizer_lr` at the last step, however long
+    # the run): gcbc 79.4 against 73.4% on three seeds at 15,000 steps (twenty-second session), lmp 91.7 against
+    # 84.4% on two seeds (twenty-fourth); at the study's 30,000 steps gcbc's test cases 78.3 against 65.3%.
+    lr_schedule: str = "cosine"
 
 
 @dataclass

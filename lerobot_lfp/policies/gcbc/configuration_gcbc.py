@@ -16,7 +16,7 @@ from lerobot_lfp.policies.common.configuration_lfp import PlayRecipeConfig
 @PreTrainedConfig.register_subclass("gcbc")
 @dataclass
 class GCBCConfig(PlayRecipeConfig):
-    """PlayRecipeConfig's recipe, with windows that may end close to their goal and a decaying learning rate.
+    """PlayRecipeConfig's recipe, with windows that may end close to their goal.
 
     Twenty-first session (results/recipe/README.md): lmp's windows start at least 17 frames before their goal, so no
     trained (state, goal) pair is the last 16 frames of an approach with the change it ends in as the goal, and
@@ -28,10 +28,9 @@ class GCBCConfig(PlayRecipeConfig):
 
     Twenty-second session: at the recipe's constant 1e-3 gcbc's validation wandered over a long run while lmp's
     climbed. A cosine schedule (2% warm-up, then down to 1% of the rate at the run's last step, however long the run)
-    gave 79.4% against 73.4% at 15,000 steps on three seeds (+4.9, +10.4, +2.8); lmp keeps the constant rate.
+    gave 79.4% against 73.4% at 15,000 steps on three seeds (+4.9, +10.4, +2.8). It was gcbc's alone until the
+    twenty-fifth session; now PlayRecipeConfig's (lr_schedule), so lmp has it too.
     """
 
     kappa_low: int = 2
     min_goal_offset: int = 1
-    lr_schedule: str = "cosine"
-
