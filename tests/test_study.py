@@ -220,19 +220,28 @@ def test_mpc_chains_need_goal_state_mpc():
 
 
 def test_ablation_budgets_are_picked_at_half_and_all_their_steps(tmp_path):
-    """Each smaller play budget saves at half and all of `ablation_steps`; the main budget's point is lmp's own
-    checkpoint at `ablation_steps`, so a preset whose lmp never saves there is refused."""
+    """Every play budget, the whole play included, is its own lmp run of `ablation_steps` saved at half and all of
+    them and evaluated on validation like the others (the whole play's point is not a checkpoint of the main run)."""
     from dataclasses import replace
 
     from lerobot_lfp.study.pipeline import Study
 
     preset = get_preset("state")
-    jobs = {j.name: j for j in Study(preset, tmp_path / "work", tmp_path / "out").jobs()}
-    (save,) = [a for a in jobs["train_lmp_30min"].command() if a.startswith("--save_freq=")]
-    assert int(save.split("=")[1]) == preset.ablation_steps // 2
-    assert preset.ablation_steps % preset.save_every["lmp"] == 0
-    with pytest.raises(ValueError, match="ablation_steps 4000 is not a multiple of lmp's save_every 5000"):
-        replace(preset, ablation_steps=4000)
+    study = Study(preset, tmp_path / "work", tmp_path / "out")
+    jobs = {j.name: j for j in study.jobs()}
+    assert preset.ablation_budgets() == (30, 60, 180)
+
+    def arg(name: str, flag: str) -> str:
+        (a,) = [a for a in jobs[name].command() if a.startswith(flag + "=")]
+        return a.split("=", 1)[1]
+
+    for m, episodes in ((30, 10), (60, 20), (180, 60)):
+        assert int(arg(f"train_lmp_{m}min", "--save_freq")) == preset.ablation_steps // 2
+        assert int(arg(f"train_lmp_{m}min", "--steps")) == preset.ablation_steps
+        assert arg(f"train_lmp_{m}min", "--dataset.episodes") == str(list(range(episodes)))
+    assert jobs["eval_ablation"].deps == ["train_lmp_30min", "train_lmp_60min", "train_lmp_180min"]
+    with pytest.raises(ValueError, match=r"ablation_minutes \(30, 200\) must lie between 0 and play_minutes 180"):
+        replace(preset, ablation_minutes=(30, 200))
 
 
 def test_state_preset_trains_each_type_at_its_own_batch(tmp_path):

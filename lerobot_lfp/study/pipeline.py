@@ -61,12 +61,12 @@ class Study:
                   self._train("mtbc", "mtbc", "demos")]
         trains += [self._train(f"{t}_paper", t, "play", extra=PAPER_RECIPE + (PAPER_RECIPE_LMP if t == "lmp" else []),
                                batch=p.batch_size, steps=p.paper_recipe_steps) for t in p.paper_recipe_policies]
-        trains += [self._train(f"lmp_{m:g}min", "lmp", "play", minutes=m) for m in p.ablation_minutes]
+        trains += [self._train(f"lmp_{m:g}min", "lmp", "play", minutes=m) for m in p.ablation_budgets()]
         trains += [self._train(f"bc_{t}", "bc", "demos", task=t) for t in TASKS]
         evals = [self._eval_job(name, [name]) for name in ("lmp", "gcbc", "mtbc")]
         evals += [self._eval_job(f"{t}_paper", [f"{t}_paper"]) for t in p.paper_recipe_policies]
         evals += [self._eval_job("bc", [f"bc_{t}" for t in TASKS])]
-        evals += [self._eval_job("ablation", ["lmp", *[f"lmp_{m:g}min" for m in p.ablation_minutes]])]
+        evals += [self._eval_job("ablation", [f"lmp_{m:g}min" for m in p.ablation_budgets()])]
         evals += [self._chain_job(name) for name in p.chain_policies]
         if p.mpc_goals:
             trains.append(self._train("mpc", "mpc", "play"))
@@ -75,7 +75,7 @@ class Study:
             evals += [self._mpc_eval_job(goal) for goal in p.mpc_goals]
         # Longest first within each stage keeps both lanes busy to the end (lmp's 30,000 steps are the longest).
         order = ["train_lmp", *[f"train_{t}_paper" for t in p.paper_recipe_policies],
-                 *[f"train_lmp_{m:g}min" for m in reversed(p.ablation_minutes)], "train_mpc", "train_mtbc",
+                 *[f"train_lmp_{m:g}min" for m in reversed(p.ablation_budgets())], "train_mpc", "train_mtbc",
                  "train_gcbc"]
         trains.sort(key=lambda j: order.index(j.name) if j.name in order else len(order))
         # Evaluations ahead of the trainings still to start: a lane that frees runs the evaluation of a finished
@@ -108,10 +108,9 @@ class Study:
 
         return Job(f"train_{name}", command, deps=[f"collect_{data}"], before=lambda: shutil.rmtree(out, True))
 
-    def _candidates(self, name: str, max_step: int | None = None) -> list[str]:
+    def _candidates(self, name: str) -> list[str]:
         root = self.run_dir(name) / "checkpoints"
         steps = sorted(int(d.name) for d in root.iterdir() if d.name.isdigit())
-        steps = [s for s in steps if max_step is None or s <= max_step]
         if not steps:
             raise FileNotFoundError(f"no checkpoints of {name} under {root}")
         return [str(root / f"{s:06d}" / "pretrained_model") for s in steps]
@@ -139,11 +138,8 @@ class Study:
                 specs = [self._spec(r, [r[3:]], self._candidates(r), perturb("bc"), p.test_episodes_per_task)
                          for r in runs]
             elif name == "ablation":
-                specs = [self._spec(f"lmp_{p.play_minutes:g}min", list(TASKS),
-                                    self._candidates("lmp", max_step=p.ablation_steps), [0.0],
-                                    p.perturbed_episodes_per_task)]
-                specs += [self._spec(r, list(TASKS), self._candidates(r), [0.0], p.perturbed_episodes_per_task)
-                          for r in runs[1:]]
+                specs = [self._spec(r, list(TASKS), self._candidates(r), [0.0], p.perturbed_episodes_per_task)
+                         for r in runs]
             else:
                 perturbations = [0.0] if name.endswith("_paper") else perturb(name)
                 specs = [self._spec(name, list(TASKS), self._candidates(name), perturbations,

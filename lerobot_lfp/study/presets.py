@@ -51,7 +51,7 @@ class Preset:
     random_minutes: float
     steps: dict[str, int]  # optimizer steps per policy type
     save_every: dict[str, int]  # checkpoints kept as candidates for validation-based selection
-    ablation_minutes: tuple[float, ...]  # smaller play budgets (the main play budget is the last point)
+    ablation_minutes: tuple[float, ...]  # smaller play budgets (the whole play is the last point: ablation_budgets)
     ablation_steps: int
     val_episodes_per_task: int
     test_episodes_per_task: int
@@ -88,16 +88,21 @@ class Preset:
     seed: int = 1000
 
     def __post_init__(self):
-        if self.ablation_steps % self.save_every["lmp"]:
-            raise ValueError(f"preset {self.name!r}: ablation_steps {self.ablation_steps} is not a multiple of lmp's "
-                             f"save_every {self.save_every['lmp']} (the ablation's main-budget point is lmp's own "
-                             "checkpoint at ablation_steps)")
+        if any(not 0 < m < self.play_minutes for m in self.ablation_minutes):
+            raise ValueError(f"preset {self.name!r}: ablation_minutes {self.ablation_minutes} must lie between 0 and "
+                             f"play_minutes {self.play_minutes:g} (the whole play is the ablation's last budget)")
         if "mpc" in self.chain_policies and "state" not in self.mpc_goals:
             raise ValueError(f"preset {self.name!r}: chain_policies has 'mpc' but mpc_goals {self.mpc_goals} has no "
                              "'state' (the chains give mpc goal states)")
 
     def batch_of(self, policy: str) -> int:
         return self.batch_sizes.get(policy, self.batch_size)
+
+    def ablation_budgets(self) -> tuple[float, ...]:
+        """Minutes of play of each point of the play-budget ablation: the smaller budgets, then the whole play. Each
+        is its own lmp run of `ablation_steps` (the whole play's too, not a checkpoint of the main run: with a
+        decaying rate that checkpoint is taken mid-schedule, while the smaller runs have decayed by their last step)."""
+        return (*self.ablation_minutes, self.play_minutes)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -129,8 +134,9 @@ PRESETS = {
         steps={"lmp": 30000, "gcbc": 30000, "mtbc": 15000, "bc": 1000, "mpc": 6000},
         save_every={"lmp": 5000, "gcbc": 5000, "mtbc": 5000, "bc": 500, "mpc": 6000},
         # Sized to 2.5 h from the twelfth and thirteenth sessions' job times (lmp 60-80 min, gcbc 14, a paper-recipe
-        # run of 5,000 steps 36, an evaluation 7-10): the play-budget ablation trains 5,000 steps (30 and 60 min of
-        # play picked on validation at 2,500 or 5,000; the main 180 min point is lmp's own 5,000-step checkpoint),
+        # run of 5,000 steps 36, an evaluation 7-10): the play-budget ablation trains 5,000 steps on 30, 60 and all
+        # 180 min of play, each picked on validation at 2,500 or 5,000 (twenty-fifth session: the 180 min point was
+        # lmp's own 5,000-step checkpoint until lmp's rate decayed),
         # the paper's recipe only lmp (5,000 steps of 64), perturbed starts at 0.2 and 0.4 m, and no mpc (its
         # training, planning evaluations and chains, about 50 min of a core: results/mpc, or the `smoke` preset).
         ablation_minutes=(30, 60), ablation_steps=5000, val_episodes_per_task=6, test_episodes_per_task=20,

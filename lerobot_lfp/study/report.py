@@ -287,10 +287,11 @@ def markdown(s: dict, files: dict[str, str]) -> str:
     L.append(f"\nThe paper at 0.4 m: lmp {_pct(pp['lmp'])}, gcbc {_pct(pp['gcbc'])}, bc {_pct(pp['bc'])}.")
     abl = s["ablation"]
     L += ["", "## Play budget (Fig. 8)", "", f"![ablation]({files['ablation']})", "",
-          f"LMP trained for {abl['steps']} steps on the first N minutes of play, {p['perturbed_episodes_per_task']} "
+          f"LMP trained for {abl['steps']} steps on the first N minutes of play (each budget its own run, the whole "
+          f"play's too), picked on validation at half and all of its steps; {p['perturbed_episodes_per_task']} "
           f"test cases per task; BC (dashed) uses {abl['bc_demo_minutes']:g} min of demos.", "",
-          "| minutes of play | LMP success |", "|---|---|"]
-    L += [f"| {m} | {_pct(v['average'])} |" for m, v in abl["play_minutes"].items()]
+          "| minutes of play | LMP success | checkpoint (steps) |", "|---|---|---|"]
+    L += [f"| {m} | {_pct(v['average'])} | {v['checkpoint_step']} |" for m, v in abl["play_minutes"].items()]
     L.append(f"| BC on {abl['bc_demo_minutes']:g} min of demos | {_pct(abl['bc_average'])} |")
     cov = s["coverage"]
     L += ["", "## Coverage of the interaction space (Fig. 2c)", "", f"![coverage]({files['coverage']})", "",
