@@ -60,10 +60,11 @@ kappa_high=32 window_sampling=uniform loss_steps=0 continuous_loss_weight=1"
 OLD_LMP="recognition_stride=1"
 # bc's and mtbc's defaults before session 4: the same GRU with one action a step.
 OLD_DEMO="policy_network=rnn chunk_size=1 n_action_steps=1 loss_steps=0 continuous_loss_weight=1"
-# Every gcbc / lmp trial up to the eighth session's ran against the play defaults before that session's: pinned
-# under everything else (a trial's own settings and the older pins above come after and win).
+# Every gcbc / lmp trial up to the eighth session's ran against the play defaults before that session's (and at a
+# constant learning rate, the play policies' until the twenty-second / twenty-fifth session): pinned under
+# everything else (a trial's own settings and the older pins above come after and win).
 PRE8="state_embedding_dim=64 standardise_goal_difference=false optimizer_lr=2e-4 relative_targets=reach \
-continuous_loss_weight=25 short_window_share=0 loss_steps=16 loss_step_position=uniform"
+continuous_loss_weight=25 short_window_share=0 loss_steps=16 loss_step_position=uniform lr_schedule=constant"
 PRE8_LMP="beta=0.01 replan_every=32"
 pin() {  # pin <arguments> <pins...>: put the pins first in the trial's --set
   local args=$1; shift
