@@ -30,6 +30,8 @@ def main() -> None:
     p.add_argument("--seed", type=int, required=True, help="the training seed (the study's is the preset's seed)")
     p.add_argument("--no-perturbed", action="store_true", help="test cases from the standard starts only")
     p.add_argument("--no-chains", action="store_true")
+    p.add_argument("--threads", type=int, default=None,
+                   help="torch threads of the one job at a time (default: the preset's lanes x threads per lane)")
     a = p.parse_args()
     preset = get_preset(a.preset)
     if a.seed == preset.seed:
@@ -37,7 +39,10 @@ def main() -> None:
     data = a.source.resolve() / "data"
     if not data.is_dir():
         raise FileNotFoundError(f"{data} is not a study's data dir")
-    preset = replace(preset, seed=a.seed, **({"perturbations": (0.0,)} if a.no_perturbed else {}))
+    # Its jobs run one after the other (each needs the one before), so the one lane gets the preset's threads.
+    threads = a.threads or preset.lanes * preset.threads_per_lane
+    preset = replace(preset, seed=a.seed, lanes=1, threads_per_lane=threads,
+                     **({"perturbations": (0.0,)} if a.no_perturbed else {}))
     a.work.mkdir(parents=True, exist_ok=True)
     if not (a.work / "data").exists():
         (a.work / "data").symlink_to(data)
