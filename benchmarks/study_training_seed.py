@@ -56,8 +56,8 @@ def main() -> None:
     print(json.dumps({"checkpoint": result["checkpoint"],
                       "test": {k: v["report"]["average"] for k, v in result["test"].items()}}, indent=1))
     if not a.no_chains:
-        chains = json.loads(study.eval_out(f"chains_{a.policy}").read_text())
-        print("chains:", {k: chains[k] for k in ("average_length", "average_length_ci95") if k in chains})
+        chains = json.loads(study.eval_out(f"chains_{a.policy}").read_text())["chains"]
+        print("chains:", {k: chains[k] for k in ("average_length", "average_length_ci95")})
 
 
 if __name__ == "__main__":
