@@ -1,7 +1,8 @@
 """Does a small play budget fail the tasks play does seldom? Per task: play's event rate
-(`results/playground/play_events.md`, oracle events per hour), the validation successes of recipe trials on that
-budget (rows of a trials jsonl whose name starts with a prefix) and, optionally, the test successes of a study's
-play-budget ablation; with Spearman's rank correlation of each against the event rate.
+(`results/playground/play_events.json`, oracle events per hour, from `benchmarks/playground_report.py`), the
+validation successes of recipe trials on that budget (rows of a trials jsonl whose name starts with a prefix) and,
+optionally, the test successes of a study's play-budget ablation; with Spearman's rank correlation of each against
+the event rate.
 
     .venv/bin/python benchmarks/budget_events.py results/recipe/trials_session25.jsonl --prefix lmp30_default \
         --ablation outputs/reproduce/state25/eval/ablation.json --budget lmp_30min
@@ -11,23 +12,24 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
+import sys
 from pathlib import Path
 
 from scipy.stats import spearmanr
 
-EVENTS = Path(__file__).resolve().parents[1] / "results" / "playground" / "play_events.md"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from recipe_report import rows_of  # noqa: E402
+
+EVENTS = Path(__file__).resolve().parents[1] / "results" / "playground" / "play_events.json"
 
 
-def event_rates(path: Path = EVENTS) -> dict[str, int]:
-    rates = {m[1]: int(m[2]) for m in re.finditer(r"^\| `(\w+)` \| (\d+) \|", path.read_text(), re.M)}
-    if not rates:
-        raise ValueError(f"no '| `task` | events |' rows in {path}")
-    return rates
+def event_rates(path: Path = EVENTS) -> dict[str, float]:
+    return json.loads(path.read_text())["events_per_hour"]
 
 
 def trial_successes(jsonl: Path, prefix: str, tasks: list[str]) -> tuple[dict[str, int], int]:
-    rows = [r for r in map(json.loads, jsonl.read_text().splitlines()) if r["name"].startswith(prefix)]
+    rows = [r for r in rows_of(jsonl) if r["name"].startswith(prefix)]
     if not rows:
         raise ValueError(f"no row of {jsonl} has a name starting with {prefix!r}")
     return ({t: sum(round(r["val_success"][t] * r["cases"]) for r in rows) for t in tasks},
@@ -57,7 +59,7 @@ def main() -> None:
     print("| task | events per hour | " + " | ".join(f"{k} (of {n})" for k, (_, n) in columns.items()) + " |")
     print("|---|---|" + "---|" * len(columns))
     for t in sorted(tasks, key=rates.get):
-        print(f"| {t} | {rates[t]} | " + " | ".join(str(c[t]) for c, _ in columns.values()) + " |")
+        print(f"| {t} | {rates[t]:g} | " + " | ".join(str(c[t]) for c, _ in columns.values()) + " |")
     for k, (c, _) in columns.items():
         r = spearmanr([rates[t] for t in tasks], [c[t] for t in tasks])
         print(f"\nSpearman, events per hour against {k} successes: {r.statistic:.2f} (p = {r.pvalue:.3f})")
