@@ -172,6 +172,17 @@ def test_a_new_goal_gives_that_row_a_new_chunk_at_once_and_lmp_a_new_plan(checkp
         assert policy._chunk_pos.tolist() == [4, 1]
         if kind == "lmp":
             assert torch.equal(policy._plan[0], plan[0]) and not torch.equal(policy._plan[1], plan[1])
+            # From then on each row's plan is re-drawn exactly when its chunk restarts (row 0 at step 16, row 1 at
+            # 19), not on the episode's clock: a plan drawn at the state its chunk starts from.
+            restarts, redraws = [], []
+            for _ in range(30):
+                plan = policy._plan.clone()
+                policy.select_action(batch([goal, other]))
+                restarts.append((policy._chunk_pos == 1).tolist())
+                redraws.append((policy._plan != plan).any(dim=-1).tolist())
+            assert redraws == restarts
+            assert [i + 4 for i, r in enumerate(restarts) if r[0]] == [16, 32]
+            assert [i + 4 for i, r in enumerate(restarts) if r[1]] == [19]
         env.close()
 
 

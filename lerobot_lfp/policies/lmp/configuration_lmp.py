@@ -33,7 +33,8 @@ class LMPConfig(PlayRecipeConfig):
     kl_warmup_steps: int = 0  # beta ramps linearly from 0 over this many optimizer steps
     free_bits: float = 0.0  # nats per window of KL that are not penalised
     # Run-time re-planning period: the paper's 32 (its kappa); 16 = one plan per chunk, what a plan trained at its
-    # window's first step (loss_step_position="start") describes.
+    # window's first step (loss_step_position="start") describes. Counted from each env's last plan: a chain's goal
+    # change re-plans at once and restarts the chunk, and the two stay in step from there.
     replan_every: int = 16
     # Run time: "sample" draws each plan from the proposal (the paper's), "mean" takes the proposal's mean.
     plan_sampling: str = "sample"

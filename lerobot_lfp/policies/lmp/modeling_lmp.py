@@ -27,20 +27,33 @@ class LMPPolicy(LfpPolicy):
     def reset(self) -> None:
         super().reset()
         self._plan: torch.Tensor | None = None
+        self._plan_age: torch.Tensor | None = None  # (B,): steps since each row's plan was drawn
         # The latest re-plan ({"step", "z", "mean", "std"}), kept for the rerun recorder (`lerobot_lfp.viz`).
         self.last_plan: dict[str, torch.Tensor | int] | None = None
 
     def _run_time_plan(self, current: torch.Tensor, goal: torch.Tensor) -> torch.Tensor:
-        """z drawn from the proposal (or its mean, `plan_sampling="mean"`), re-drawn every `replan_every` steps, and
-        at once for a row whose goal changed (a chain's next goal)."""
-        changed = self._goal_changed
-        scheduled = self._plan is None or self._plan.shape[0] != current.shape[0] or \
-            self._steps % self.config.replan_every == 0
-        if scheduled or (changed is not None and bool(changed.any())):
+        """z drawn from the proposal (or its mean, `plan_sampling="mean"`), re-drawn `replan_every` steps after a
+        row's last draw, and at once for a row whose goal changed (a chain's next goal).
+
+        Each row keeps its own clock: a goal change restarts that row's chunk as well as its plan, so counting from
+        the last draw keeps the two in step (a plan drawn at the state its chunk starts from, as in training)
+        instead of re-drawing on the episode's clock, mid-chunk."""
+        b = current.shape[0]
+        fresh = self._plan is None or self._plan.shape[0] != b
+        if fresh:
+            due = torch.ones(b, dtype=torch.bool, device=current.device)
+        else:
+            due = self._plan_age >= self.config.replan_every
+            if self._goal_changed is not None:
+                due = due | self._goal_changed
+        if bool(due.any()):
             mu, log_std = self.net.propose(current, goal)
             z = mu if self.config.plan_sampling == "mean" else mu + log_std.exp() * torch.randn_like(mu)
-            self._plan = z if scheduled else torch.where(changed[:, None], z, self._plan)
+            self._plan = z if fresh else torch.where(due[:, None], z, self._plan)
+            self._plan_age = torch.zeros(b, dtype=torch.long, device=current.device) if fresh else \
+                torch.where(due, torch.zeros_like(self._plan_age), self._plan_age)
             self.last_plan = {"step": self._steps, "z": self._plan, "mean": mu, "std": log_std.exp()}
+        self._plan_age = self._plan_age + 1
         return self._plan
 
     @torch.no_grad()

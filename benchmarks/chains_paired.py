@@ -1,0 +1,78 @@
+"""Two chain evaluations of the same seeded chains, compared chain by chain.
+
+The average length mixes the first subtask (which a run-time change after a goal change cannot touch) with the later
+ones, and one chain's draw moves it by up to 5: this prints, per pair, the average lengths, how many chains got longer
+or shorter, the first subtasks done, and the later subtasks (2-5) done of those reached, which is where a change in
+how a policy takes a new goal shows. Each pair is two `lerobot-lfp eval --chains=N` output dirs (their
+eval_info.json), e.g. `benchmarks/plan_clock_session26.sh`'s:
+
+    .venv/bin/python benchmarks/chains_paired.py outputs/recipe/session26_plan_clock/ck{STEP}_chains_{old,new} \
+        --steps 010000 015000 020000 025000 030000
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+
+def lengths(out_dir: Path) -> list[int]:
+    info = out_dir / "eval_info.json"
+    if not info.exists():
+        raise FileNotFoundError(f"{info} does not exist: expected a `lerobot-lfp eval --chains=N` output dir")
+    return [int(x) for x in json.loads(info.read_text())["chains"]["lengths"]]
+
+
+def later_subtasks(chain_lengths: list[int]) -> tuple[int, int]:
+    """(done, reached) over subtasks 2-5: subtask k is reached when k-1 are done."""
+    reached = sum(sum(n >= k - 1 for n in chain_lengths) for k in range(2, 6))
+    done = sum(sum(n >= k for n in chain_lengths) for k in range(2, 6))
+    return done, reached
+
+
+def compare(a: list[int], b: list[int]) -> dict:
+    if len(a) != len(b):
+        raise ValueError(f"the two evaluations ran {len(a)} and {len(b)} chains; expected the same seeded chains")
+    done_a, reached_a = later_subtasks(a)
+    done_b, reached_b = later_subtasks(b)
+    pairs = list(zip(a, b, strict=True))
+    return {"chains": len(a), "average": [sum(a) / len(a), sum(b) / len(b)],
+            "longer": sum(y > x for x, y in pairs), "shorter": sum(y < x for x, y in pairs),
+            "first_done": [sum(n >= 1 for n in a), sum(n >= 1 for n in b)],
+            "later_done": [done_a, done_b], "later_reached": [reached_a, reached_b]}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("a", help="the baseline's output dir (may contain the literal STEP, see --steps)")
+    ap.add_argument("b", help="the change's output dir, on the same seeded chains")
+    ap.add_argument("--steps", nargs="*", default=[""], help="values substituted for STEP in both paths")
+    args = ap.parse_args()
+    total = {"chains": 0, "sum": [0, 0], "longer": 0, "shorter": 0, "first": [0, 0], "done": [0, 0], "reached": [0, 0]}
+    print("| checkpoint | average length (a / b) | b longer / shorter | first subtask done (a / b) | "
+          "subtasks 2-5 done of reached (a / b) |")
+    print("|---|---|---|---|---|")
+    for step in args.steps:
+        a, b = (lengths(Path(p.replace("STEP", step))) for p in (args.a, args.b))
+        r = compare(a, b)
+        da, db = r["later_done"]
+        ra, rb = r["later_reached"]
+        print(f"| {step or '-'} | {r['average'][0]:.2f} / {r['average'][1]:.2f} | {r['longer']} / {r['shorter']} | "
+              f"{r['first_done'][0]} / {r['first_done'][1]} | {da}/{ra} ({100 * da / ra:.1f}%) / "
+              f"{db}/{rb} ({100 * db / rb:.1f}%) |")
+        total["chains"] += r["chains"]
+        total["longer"] += r["longer"]
+        total["shorter"] += r["shorter"]
+        for k, src in (("sum", [sum(a), sum(b)]), ("first", r["first_done"]), ("done", r["later_done"]),
+                       ("reached", r["later_reached"])):
+            total[k] = [total[k][0] + src[0], total[k][1] + src[1]]
+    n = total["chains"]
+    (da, db), (ra, rb) = total["done"], total["reached"]
+    print(f"| all ({n} chains) | {total['sum'][0] / n:.2f} / {total['sum'][1] / n:.2f} | {total['longer']} / "
+          f"{total['shorter']} | {total['first'][0]} / {total['first'][1]} | {da}/{ra} ({100 * da / ra:.1f}%) / "
+          f"{db}/{rb} ({100 * db / rb:.1f}%) |")
+
+
+if __name__ == "__main__":
+    main()
