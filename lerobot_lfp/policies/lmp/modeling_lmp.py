@@ -41,6 +41,7 @@ class LMPPolicy(LfpPolicy):
         b = current.shape[0]
         fresh = self._plan is None or self._plan.shape[0] != b
         if fresh:
+            self._plan_age = torch.zeros(b, dtype=torch.long, device=current.device)
             due = torch.ones(b, dtype=torch.bool, device=current.device)
         else:
             due = self._plan_age >= self.config.replan_every
@@ -50,8 +51,7 @@ class LMPPolicy(LfpPolicy):
             mu, log_std = self.net.propose(current, goal)
             z = mu if self.config.plan_sampling == "mean" else mu + log_std.exp() * torch.randn_like(mu)
             self._plan = z if fresh else torch.where(due[:, None], z, self._plan)
-            self._plan_age = torch.zeros(b, dtype=torch.long, device=current.device) if fresh else \
-                torch.where(due, torch.zeros_like(self._plan_age), self._plan_age)
+            self._plan_age = torch.where(due, torch.zeros_like(self._plan_age), self._plan_age)
             self.last_plan = {"step": self._steps, "z": self._plan, "mean": mu, "std": log_std.exp()}
         self._plan_age = self._plan_age + 1
         return self._plan
