@@ -3,10 +3,11 @@
 The average length mixes the first subtask (which a run-time change after a goal change cannot touch) with the later
 ones, and one chain's draw moves it by up to 5: this prints, per pair, the average lengths, how many chains got longer
 or shorter, the first subtasks done, and the later subtasks (2-5) done of those reached, which is where a change in
-how a policy takes a new goal shows. Each pair is two `lerobot-lfp eval --chains=N` output dirs (their
-eval_info.json), e.g. `benchmarks/plan_clock_session26.sh`'s:
+how a policy takes a new goal shows. Each side is a `lerobot-lfp eval --chains=N` output dir (its eval_info.json)
+or a json with the same `chains.lengths` (the study's `eval/chains_<policy>.json`, the files kept in results/), e.g.
+`benchmarks/plan_clock_session26.sh`'s, kept in results/recipe/session26/plan_clock/:
 
-    .venv/bin/python benchmarks/chains_paired.py outputs/recipe/session26_plan_clock/ck{STEP}_chains_{old,new} \
+    .venv/bin/python benchmarks/chains_paired.py results/recipe/session26/plan_clock/ckSTEP_chains_{old,new}.json \
         --steps 010000 015000 020000 025000 030000
 """
 
@@ -17,10 +18,13 @@ import json
 from pathlib import Path
 
 
-def lengths(out_dir: Path) -> list[int]:
-    info = out_dir / "eval_info.json"
+def lengths(path: Path) -> list[int]:
+    """The chain lengths of an evaluation: a `lerobot-lfp eval --chains=N` output dir (its eval_info.json) or a json
+    file with the same `chains.lengths` (the study's `eval/chains_<policy>.json`)."""
+    info = path / "eval_info.json" if path.is_dir() else path
     if not info.exists():
-        raise FileNotFoundError(f"{info} does not exist: expected a `lerobot-lfp eval --chains=N` output dir")
+        raise FileNotFoundError(f"{info} does not exist: expected a `lerobot-lfp eval --chains=N` output dir or its "
+                                "json")
     return [int(x) for x in json.loads(info.read_text())["chains"]["lengths"]]
 
 
@@ -43,35 +47,31 @@ def compare(a: list[int], b: list[int]) -> dict:
             "later_done": [done_a, done_b], "later_reached": [reached_a, reached_b]}
 
 
+def row(label: str, a: list[int], b: list[int]) -> str:
+    r = compare(a, b)
+    (da, db), (ra, rb) = r["later_done"], r["later_reached"]
+    return (f"| {label} | {r['average'][0]:.2f} / {r['average'][1]:.2f} | {r['longer']} / {r['shorter']} | "
+            f"{r['first_done'][0]} / {r['first_done'][1]} | {da}/{ra} ({100 * da / ra:.1f}%) / "
+            f"{db}/{rb} ({100 * db / rb:.1f}%) |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("a", help="the baseline's output dir (may contain the literal STEP, see --steps)")
-    ap.add_argument("b", help="the change's output dir, on the same seeded chains")
+    ap.add_argument("a", help="the baseline's output dir or json (may contain the literal STEP, see --steps)")
+    ap.add_argument("b", help="the change's, on the same seeded chains")
     ap.add_argument("--steps", nargs="*", default=[""], help="values substituted for STEP in both paths")
     args = ap.parse_args()
-    total = {"chains": 0, "sum": [0, 0], "longer": 0, "shorter": 0, "first": [0, 0], "done": [0, 0], "reached": [0, 0]}
     print("| checkpoint | average length (a / b) | b longer / shorter | first subtask done (a / b) | "
           "subtasks 2-5 done of reached (a / b) |")
     print("|---|---|---|---|---|")
+    all_a: list[int] = []
+    all_b: list[int] = []
     for step in args.steps:
         a, b = (lengths(Path(p.replace("STEP", step))) for p in (args.a, args.b))
-        r = compare(a, b)
-        da, db = r["later_done"]
-        ra, rb = r["later_reached"]
-        print(f"| {step or '-'} | {r['average'][0]:.2f} / {r['average'][1]:.2f} | {r['longer']} / {r['shorter']} | "
-              f"{r['first_done'][0]} / {r['first_done'][1]} | {da}/{ra} ({100 * da / ra:.1f}%) / "
-              f"{db}/{rb} ({100 * db / rb:.1f}%) |")
-        total["chains"] += r["chains"]
-        total["longer"] += r["longer"]
-        total["shorter"] += r["shorter"]
-        for k, src in (("sum", [sum(a), sum(b)]), ("first", r["first_done"]), ("done", r["later_done"]),
-                       ("reached", r["later_reached"])):
-            total[k] = [total[k][0] + src[0], total[k][1] + src[1]]
-    n = total["chains"]
-    (da, db), (ra, rb) = total["done"], total["reached"]
-    print(f"| all ({n} chains) | {total['sum'][0] / n:.2f} / {total['sum'][1] / n:.2f} | {total['longer']} / "
-          f"{total['shorter']} | {total['first'][0]} / {total['first'][1]} | {da}/{ra} ({100 * da / ra:.1f}%) / "
-          f"{db}/{rb} ({100 * db / rb:.1f}%) |")
+        print(row(step or "-", a, b))
+        all_a += a
+        all_b += b
+    print(row(f"all ({len(all_a)} chains)", all_a, all_b))  # every column is a sum over chains
 
 
 if __name__ == "__main__":
