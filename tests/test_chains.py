@@ -17,7 +17,8 @@ from lerobot_lfp.envs.playground_env import PlaygroundEnv
 from lerobot_lfp.envs.scene import STATE_INDEX, STATE_NAMES
 from lerobot_lfp.envs.tasks import TASKS, snapshot
 from lerobot_lfp.envs.test_cases import case_seed
-from lerobot_lfp.evaluation.chains import chain_report, evaluate_chains
+from lerobot_lfp.evaluation.chains import RNG_STREAM_STRIDE, chain_report, evaluate_chains, samples_at_run_time
+from lerobot_lfp.policies.lmp.configuration_lmp import LMPConfig
 
 
 def test_chain_cases_are_seeded_distinct_and_use_five_different_tasks():
@@ -130,6 +131,59 @@ def test_chain_report_counts_chains_by_length_and_tasks_where_they_came_up():
     assert chain_report([3, 3], tasks[:2])["average_length_ci95"] == [3.0, 3.0]
     with pytest.raises(ValueError, match="0..5"):
         chain_report([6], tasks[:1])
+
+
+def test_a_report_over_random_streams_pools_the_runs_and_takes_its_interval_over_the_chains():
+    tasks = [("a", "b", "c", "d", "e"), ("b", "a", "c", "d", "e")]
+    r = chain_report([5, 1, 3, 1], tasks * 2, streams=2)  # chain 0: 5 then 3, chain 1: 1 twice
+    assert r["chains"] == 2 and r["runs"] == 4 and r["rng_streams"] == 2
+    assert r["average_length"] == 2.5 and r["stream_average_lengths"] == [3.0, 2.0]
+    assert r["average_length_ci95"] == list(chain_report([4, 1], tasks)["average_length_ci95"])  # chain means 4, 1
+    assert [r["at_least"][str(k)]["chains"] for k in range(1, 6)] == [4, 2, 2, 1, 1]  # runs, not chains
+    assert r["per_task"]["a"] == {"success": 0.5, "done": 2, "attempted": 4, "ci95": None}  # chain 1 fails a
+    assert "rng_streams" not in chain_report([5, 1], tasks)
+    with pytest.raises(ValueError, match="3 runs do not split into 2 streams"):
+        chain_report([5, 1, 3], tasks + tasks[:1], streams=2)
+    with pytest.raises(ValueError, match="same chains in the same order"):
+        chain_report([5, 1, 3, 1], tasks + tasks[::-1], streams=2)
+
+
+class DrawnReplayPolicy(ReplayPolicy):
+    """Replays each chain's expert actions whole, or only its first two subtasks, by a draw of torch's generator at
+    each reset: a policy whose chains depend on its random stream (an lmp config: `plan_sampling="sample"`)."""
+
+    def __init__(self, whole: list[np.ndarray], two: list[np.ndarray]) -> None:
+        super().__init__(whole)
+        self.config = LMPConfig(device="cpu")
+        self.whole, self.two = whole, two
+
+    def reset(self) -> None:
+        super().reset()
+        cut = torch.rand(len(self.whole)) < 0.5
+        self.actions = [t if c else w for w, t, c in zip(self.whole, self.two, cut.tolist(), strict=True)]
+
+
+def test_chains_on_random_streams_repeat_the_same_chains_with_other_draws():
+    env_cfg = PlaygroundEnvConfig(task="chain", cameras=[], split="val")
+    cases = [chain_case(i, "val") for i in (0, 1)]
+    whole = [np.concatenate(c.expert_actions) for c in cases]
+    two = [np.concatenate(c.expert_actions[:2]) for c in cases]
+    policy = DrawnReplayPolicy(whole, two)
+    assert samples_at_run_time(policy) and not samples_at_run_time(ReplayPolicy(whole))
+    one = evaluate_chains(_identity_loaded(policy), env_cfg, 2, seed=0, batch_size=2)["chains"]
+    out = evaluate_chains(_identity_loaded(policy), env_cfg, 2, seed=0, batch_size=2, rng_streams=3)["chains"]
+    assert out["rng_streams"] == 3 and out["chains"] == 2 and len(out["lengths"]) == 6
+    assert out["lengths"][:2] == one["lengths"]  # stream 0 is the one-stream run
+    want = []  # stream r seeds the policy's draws with seed + r * RNG_STREAM_STRIDE
+    for r in range(3):
+        torch.manual_seed(r * RNG_STREAM_STRIDE)
+        want += [2 if c else 5 for c in (torch.rand(2) < 0.5).tolist()]
+    assert out["lengths"] == want and len(set(want)) == 2  # the streams drew differently
+    # A policy that draws nothing runs one stream: the others would repeat it.
+    fixed = evaluate_chains(_identity_loaded(ReplayPolicy(whole)), env_cfg, 2, seed=0, batch_size=2, rng_streams=3)
+    assert fixed["chains"]["lengths"] == [5, 5] and "rng_streams" not in fixed["chains"]
+    with pytest.raises(ValueError, match="rng_streams must be >= 1, got 0"):
+        evaluate_chains(_identity_loaded(policy), env_cfg, 2, rng_streams=0)
 
 
 def test_evaluate_chains_through_lerobots_rollout_measures_the_length():

@@ -264,6 +264,14 @@ def test_bad_input_errors(play_root, tmp_path):
     cls = PreTrainedConfig.get_choice_class("lmp")
     with pytest.raises(ValueError, match="kappa_low <= kappa_high.*kappa_low=40, kappa_high=32"):
         cls(kappa_low=40, kappa_high=32)
+    # A temperature on a head that draws nothing would change nothing (the twenty-seventh session's trial found it).
+    with pytest.raises(ValueError, match="sampling_temperature=0.5 acts only when a mixture head samples.*"
+                                         "action_head='mse'"):
+        cls(sampling_temperature=0.5)
+    mixture = {"action_head": "logistic_mixture", "relative_targets": "reach"}
+    with pytest.raises(ValueError, match="action_sampling='mode'"):
+        cls(**mixture, action_sampling="mode", sampling_temperature=0.5)
+    assert cls(**mixture, sampling_temperature=0.5).sampling_temperature == 0.5
     with pytest.raises(ValueError, match="every episode is shorter than kappa_low=600"):
         _policy("lmp", play_root, "t/play", kappa_low=600, kappa_high=700, short_kappa_high=600)
     with pytest.raises(ValueError, match=r"image_keys \['observation.images.static'\] are not cameras"):

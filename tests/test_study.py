@@ -65,7 +65,10 @@ def test_smoke_preset_writes_every_artefact(smoke):
     assert set(s["chains"]) == {"lmp", "gcbc", "mtbc", "mpc"}
     for n, c in s["chains"].items():
         k = 1 if n == "mpc" else 2  # mpc on the first of the test chains (its planning's cost)
-        assert c["chains"] == k and 0 <= c["average_length"] <= 5 and len(c["lengths"]) == k
+        # The smoke preset's 2 random streams: run by the policies that draw (lmp's plans, mpc's planner) only.
+        streams = 2 if n in ("lmp", "mpc") else 1
+        assert c.get("rng_streams", 1) == streams, n
+        assert c["chains"] == k and 0 <= c["average_length"] <= 5 and len(c["lengths"]) == k * streams
     assert {"LMP's average chain length > 3.0", "LMP's average chain length > GCBC's", "BC >= 70.3%"} <= {
         t["target"] for t in s["targets"]}
     assert list((base / "work" / "videos" / "chains_lmp").rglob("*.mp4"))

@@ -9,6 +9,8 @@ and writes `eval_info.json` (LeRobot's schema plus `report`) and `eval_tasks.md`
 `--chains=N` (ours too) evaluates N chains of five goals instead (`--env.task=chain`, CALVIN's protocol; see
 `evaluation.chains`): `eval_info.json` gets a `chains` report and `eval_chains.md` its tables, with a video (and,
 with `--rerun`, a recording) of the first chain. `--env.episode_length` is then the step limit per subtask.
+`--chain_streams=K` (ours) runs the same chains on K random streams of the policy's draws and reports their mean
+(`evaluation.chains`: one chain evaluation of a policy that samples is noisy).
 """
 
 from __future__ import annotations
@@ -29,30 +31,39 @@ def _policy_path_arg(argv: list[str]) -> str | None:
     return None
 
 
-def _pop_own_args(argv: list[str]) -> tuple[list[str], str | None, int | None]:
-    """Take `--rerun=FILE.rrd` and `--chains=N` (this command's own) out of lerobot-eval's arguments."""
-    rest, path, chains = [], None, None
+def _positive(arg: str, what: str) -> int:
+    value = arg.split("=", 1)[1]
+    if not value.isdigit() or int(value) < 1:
+        raise ValueError(f"{arg!r}: expected {what}, an integer >= 1")
+    return int(value)
+
+
+def _pop_own_args(argv: list[str]) -> tuple[list[str], str | None, int | None, int]:
+    """Take `--rerun=FILE.rrd`, `--chains=N` and `--chain_streams=K` (this command's own) out of lerobot-eval's
+    arguments."""
+    rest, path, chains, streams = [], None, None, None
     for a in argv:
         if a.startswith("--rerun="):
             path = a.split("=", 1)[1]
         elif a.startswith("--chains="):
-            value = a.split("=", 1)[1]
-            if not value.isdigit() or int(value) < 1:
-                raise ValueError(f"{a!r}: expected the number of chains, an integer >= 1")
-            chains = int(value)
+            chains = _positive(a, "the number of chains")
+        elif a.startswith("--chain_streams="):
+            streams = _positive(a, "the number of random streams")
         else:
             rest.append(a)
-    return rest, path, chains
+    if streams is not None and chains is None:
+        raise ValueError(f"--chain_streams={streams} needs --chains=N: streams repeat chains")
+    return rest, path, chains, streams or 1
 
 
-def run(cfg, rerun_path: str | None = None, chains: int | None = None) -> dict:
+def run(cfg, rerun_path: str | None = None, chains: int | None = None, chain_streams: int = 1) -> dict:
     """Evaluate `cfg` (a lerobot EvalPipelineConfig) and write the results into its output_dir."""
     from lerobot_lfp.evaluation.runner import evaluate, load_policy, tasks_for
     from lerobot_lfp.evaluation.stats import report_markdown
 
     loaded = load_policy(cfg.policy.pretrained_path, device=str(cfg.policy.device or "cpu"), policy_cfg=cfg.policy)
     if chains is not None:
-        return _run_chains(cfg, loaded, chains, rerun_path)
+        return _run_chains(cfg, loaded, chains, rerun_path, chain_streams)
     tasks = tasks_for(loaded.config, cfg.env.task or "all")
     out = Path(cfg.output_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -73,7 +84,7 @@ def run(cfg, rerun_path: str | None = None, chains: int | None = None) -> dict:
     return result
 
 
-def _run_chains(cfg, loaded, chains: int, rerun_path: str | None) -> dict:
+def _run_chains(cfg, loaded, chains: int, rerun_path: str | None, streams: int = 1) -> dict:
     from lerobot_lfp.evaluation.chains import CHAIN_TASK, chain_markdown, evaluate_chains
 
     if cfg.env.task not in (CHAIN_TASK, "all"):  # "all" is the env's default: not a choice the user made
@@ -85,14 +96,16 @@ def _run_chains(cfg, loaded, chains: int, rerun_path: str | None) -> dict:
 
     with recording_to(rerun_path, "lerobot_lfp_eval_chains") as recorder:
         result = evaluate_chains(loaded, cfg.env, chains, seed=cfg.seed or 0, batch_size=cfg.eval.batch_size,
-                                 videos_dir=out / "videos", videos=1, recorder=recorder, progress=True)
+                                 videos_dir=out / "videos", videos=1, recorder=recorder, progress=True,
+                                 rng_streams=streams)
     (out / "eval_info.json").write_text(json.dumps(result, indent=2) + "\n")
     title = (f"{loaded.config.type} on {chains} {cfg.env.split} chains (seeds {cfg.seed or 0}.."
              f"{(cfg.seed or 0) + chains - 1}, at most {cfg.env.episode_length} steps per subtask)")
     (out / "eval_chains.md").write_text(chain_markdown(result["chains"], title))
     r = result["chains"]
+    over = f" x {r['rng_streams']} random streams" if "rng_streams" in r else ""
     print(f"average length {r['average_length']:.2f} of 5 (95% CI {r['average_length_ci95'][0]:.2f}-"
-          f"{r['average_length_ci95'][1]:.2f}, {r['chains']} chains); wrote {out / 'eval_info.json'}")
+          f"{r['average_length_ci95'][1]:.2f}, {r['chains']} chains{over}); wrote {out / 'eval_info.json'}")
     return result
 
 
@@ -103,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
     import lerobot_lfp
     from lerobot_lfp.evaluation.runner import check_policy_path
 
-    args, rerun_path, chains = _pop_own_args(sys.argv[1:] if argv is None else argv)
+    args, rerun_path, chains, chain_streams = _pop_own_args(sys.argv[1:] if argv is None else argv)
     if rerun_path is not None and not rerun_path.endswith(".rrd"):
         raise ValueError(f"--rerun={rerun_path}: the recording file must end in .rrd")
     path = _policy_path_arg(args)
@@ -112,7 +125,7 @@ def main(argv: list[str] | None = None) -> int:
     check_policy_path(path)
     lerobot_lfp.register()
     def entry(cfg):
-        return run(cfg, rerun_path, chains)
+        return run(cfg, rerun_path, chains, chain_streams)
 
     entry.__annotations__ = {"cfg": EvalPipelineConfig}  # parser.wrap reads the config class from here
     saved = sys.argv

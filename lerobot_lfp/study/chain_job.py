@@ -4,7 +4,8 @@ validation cases, on the seeded test chains (CALVIN's protocol, `evaluation.chai
     python -m lerobot_lfp.study.chain_job SPEC.json OUT.json
 
 SPEC: {"name", "eval_json" (that policy's eval_job output: its chosen checkpoint), "env": {PlaygroundEnvConfig
-fields}, "chains", "batch_size", "seed", "threads", "videos_dir", "rerun"}.
+fields}, "chains", "rng_streams" (random streams of a sampling policy's draws, default 1), "batch_size", "seed",
+"threads", "videos_dir", "rerun"}.
 """
 
 from __future__ import annotations
@@ -29,9 +30,10 @@ def run(spec: dict) -> dict:
     with recording_to(spec.get("rerun"), f"lerobot_lfp_chains_{spec['name']}") as recorder:
         r = evaluate_chains(load_policy(checkpoint), env_cfg, spec["chains"], seed=spec["seed"],
                             batch_size=spec["batch_size"], videos_dir=videos, videos=1 if videos else 0,
-                            recorder=recorder)
+                            recorder=recorder, rng_streams=spec.get("rng_streams", 1))
     report = r["chains"]
-    print(f"[{spec['name']}] {report['chains']} test chains: average length {report['average_length']:.2f}",
+    over = f" over {report['rng_streams']} random streams" if "rng_streams" in report else ""
+    print(f"[{spec['name']}] {report['chains']} test chains: average length {report['average_length']:.2f}{over}",
           flush=True)
     return {"name": spec["name"], "checkpoint": checkpoint, "chains": report, "eval_s": time.time() - t0}
 

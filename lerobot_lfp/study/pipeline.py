@@ -181,6 +181,7 @@ class Study:
         def command() -> list[str]:
             chains = p.mpc_test_chains if name == "mpc" else p.test_chains
             spec = {"name": name, "eval_json": str(self.eval_out(name)), "chains": chains, "seed": 0,
+                    "rng_streams": p.chain_rng_streams,
                     "env": {"cameras": list(p.cameras), "image_size": p.image_size,
                             "episode_length": p.episode_length},
                     "batch_size": p.eval_batch_size, "threads": p.threads_per_lane,

@@ -79,6 +79,9 @@ class Preset:
     chain_policies: tuple[str, ...] = ("lmp", "gcbc", "mtbc")
     test_chains: int = 100
     mpc_test_chains: int = 20  # mpc plans tens of ms a control step: the first ones of the same test chains
+    # Random streams of a sampling policy's draws over the same test chains (`evaluation.chains`; a policy that draws
+    # nothing runs one): one stream's average length moves by tenths with the stream alone.
+    chain_rng_streams: int = 1
     # Planning from play (`mpc`, trained on the same play): "state" plans toward the goal states, "classifier" toward
     # success classifiers fitted from `goal_examples` examples per task (train-split cases). Each plans for tens of
     # ms a control step, so it is scored on the first `mpc_test_episodes_per_task` of the same test cases.
@@ -117,6 +120,7 @@ PRESETS = {
         perturbations=(0.0, 0.4), perturbed_episodes_per_task=1, episode_length=40, batch_size=8, test_chains=2,
         eval_batch_size=1, tsne_windows=64, tsne_demos_per_task=1, mpc_goals=("state", "classifier"),
         mpc_test_episodes_per_task=1, goal_examples=1, chain_policies=("lmp", "gcbc", "mtbc", "mpc"), mpc_test_chains=1,
+        chain_rng_streams=2,
         policy_overrides={**{t: ["--policy.rnn_hidden_dim=32", "--policy.state_hidden_dims=[32]"]
                              for t in ("lmp", "gcbc", "bc", "mtbc")},
                           "mpc": ["--policy.ensemble_size=2", "--policy.model_hidden_dims=[32]",
@@ -145,6 +149,9 @@ PRESETS = {
         # lmp and gcbc train one step of each window (loss_step_position="start"): 256 windows, their trials' batch;
         # mpc (when a preset names it) 256, the batch of results/mpc's 6,000 steps.
         batch_sizes={"lmp": 256, "gcbc": 256, "mpc": 256},
+        # lmp draws its plans: on the same 100 validation chains its chosen checkpoint averaged 2.77 on one stream and
+        # 3.22 on another (twenty-seventh session), so its test chains average 5 streams (about 5 min each).
+        chain_rng_streams=5,
     ),
     "pixels": Preset(
         name="pixels", play_minutes=180, episode_minutes=3, demos_per_task=100, random_minutes=60,

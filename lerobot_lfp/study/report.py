@@ -318,12 +318,19 @@ def markdown(s: dict, files: dict[str, str]) -> str:
               "expert sets a block it holds down and no goal changes a part besides its own task's), the next goal "
               f"given once the current oracle fires, at most {p['episode_length']} steps per subtask. Average length: "
               "the mean number of "
-              "tasks done in a row (95% t-interval).", "",
-              "| policy | chains | average length | >= 1 | >= 2 | >= 3 | >= 4 | 5 |",
+              "tasks done in a row (95% t-interval)."]
+        streamed = {n: c for n, c in chains.items() if c.get("rng_streams", 1) > 1}
+        for n, c in streamed.items():
+            L[-1] += (f" {n} draws at run time: its chains ran on {c['rng_streams']} random streams of its draws "
+                      "(`evaluation.chains`), whose averages were "
+                      + " / ".join(f"{x:.2f}" for x in c["stream_average_lengths"])
+                      + "; the table pools them, the interval is over the chains' means.")
+        L += ["", "| policy | chains | average length | >= 1 | >= 2 | >= 3 | >= 4 | 5 |",
               "|---|---|---|---|---|---|---|---|"]
         for n, c in chains.items():
             lo, hi = c["average_length_ci95"]
-            L.append(f"| {n} | {c['chains']} | **{c['average_length']:.2f}** ({lo:.2f}-{hi:.2f}) | "
+            runs = f" x {c['rng_streams']}" if n in streamed else ""
+            L.append(f"| {n} | {c['chains']}{runs} | **{c['average_length']:.2f}** ({lo:.2f}-{hi:.2f}) | "
                      + " | ".join(_pct(c["at_least"][str(k)]["share"]) for k in range(1, 6)) + " |")
         L += ["", "Success per task where it came up inside a chain (done / attempted):", "",
               "| task | " + " | ".join(chains) + " |", "|---|" + "---|" * len(chains)]

@@ -272,6 +272,11 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
                              f"rotation {self.relative_rotation_scale}")
         if not self.sampling_temperature > 0:
             raise ValueError(f"sampling_temperature must be > 0, got {self.sampling_temperature}")
+        if self.sampling_temperature != 1.0 and (self.action_head == "mse" or self.action_sampling != "sample"):
+            # Only a sampled mixture head draws anything: elsewhere the setting would change nothing, silently.
+            raise ValueError(f"sampling_temperature={self.sampling_temperature} acts only when a mixture head samples "
+                             f"(action_head 'logistic_mixture' or 'gmm' with action_sampling='sample'); got "
+                             f"action_head={self.action_head!r}, action_sampling={self.action_sampling!r}")
         if not 0 <= self.velocity_frames < self.kappa_low - self.min_goal_offset:
             raise ValueError(f"need 0 <= velocity_frames < kappa_low - min_goal_offset (a window must keep a trained "
                              f"step with k frames before it), got velocity_frames={self.velocity_frames}, "
