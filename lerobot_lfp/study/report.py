@@ -332,7 +332,8 @@ def markdown(s: dict, files: dict[str, str]) -> str:
             runs = f" x {c['rng_streams']}" if n in streamed else ""
             L.append(f"| {n} | {c['chains']}{runs} | **{c['average_length']:.2f}** ({lo:.2f}-{hi:.2f}) | "
                      + " | ".join(_pct(c["at_least"][str(k)]["share"]) for k in range(1, 6)) + " |")
-        L += ["", "Success per task where it came up inside a chain (done / attempted):", "",
+        counted = ("; " + ", ".join(streamed) + " over every stream's runs") if streamed else ""
+        L += ["", f"Success per task where it came up inside a chain (done / attempted{counted}):", "",
               "| task | " + " | ".join(chains) + " |", "|---|" + "---|" * len(chains)]
         for t in TASKS:
             cells = []
