@@ -41,7 +41,10 @@ def block(s: dict, summary_path: Path, run_note: str | None = None) -> str:
               if "demos_with_resets" in ratio else " (paper 4.2x)")
     chains = s.get("chains") or {}
     chain_line = (f" Chains of five goals ({', '.join(sorted({str(c['chains']) for c in chains.values()}))} test "
-                  "chains), average length: " + ", ".join(f"{n} {c['average_length']:.2f}" for n, c in chains.items())
+                  "chains), average length: "
+                  + ", ".join(f"{n} {c['average_length']:.2f}"
+                              + (f" (over {c['rng_streams']} random streams)" if "rng_streams" in c else "")
+                              for n, c in chains.items())
                   + "." if chains else "")
     lines.append(f"Coverage at {cov['at_minutes']:g} min of collection: play / demos "
                  f"{ratio.get('demos', 0):.2f}x{resets}, play / random {ratio.get('random', 0):.2f}x "
