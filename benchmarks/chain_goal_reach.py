@@ -19,13 +19,13 @@ import argparse
 import collections
 import json
 
-import torch
+from chain_probe import chain_env_of
 from lerobot.utils.random_utils import set_seed
 
 from lerobot_lfp.envs.chains import CHAIN_LENGTH, chain_case
 from lerobot_lfp.envs.scene import Scene
 from lerobot_lfp.envs.tasks import achieved, snapshot
-from lerobot_lfp.evaluation.runner import load_policy, policy_action, task_rollout_env
+from lerobot_lfp.evaluation.runner import policy_action
 
 
 def run_chain(loaded, venv, env, env_pre, env_post, seed: int, split: str, goal_scene: Scene) -> dict:
@@ -81,11 +81,8 @@ def main() -> None:
     ap.add_argument("--split", default="val")
     ap.add_argument("--out", default=None, help="write the per-chain rows here (JSON)")
     args = ap.parse_args()
-    torch.set_num_threads(1)
-    loaded = load_policy(args.checkpoint, device="cpu")
-    _, venv, env_pre, env_post = task_rollout_env(loaded, "chain", 1, args.split)
-    env, goal_scene = venv.envs[0].unwrapped, Scene()
-    rows = []
+    loaded, _, venv, env, env_pre, env_post = chain_env_of(args.checkpoint, args.split)
+    goal_scene, rows = Scene(), []
     for seed in range(args.first, args.first + args.chains):
         rows.append(run_chain(loaded, venv, env, env_pre, env_post, seed, args.split, goal_scene))
         print(json.dumps(rows[-1]), flush=True)

@@ -96,6 +96,15 @@ def run_from_expert(loaded, venv, env, env_pre, env_post, seed: int, k: int, ste
     return False
 
 
+def chain_env_of(checkpoint: str, split: str):
+    """One policy and a one-env chain rollout of `split` for it (torch on one thread): (loaded, env cfg, vector env,
+    its env, env pre- and post-processors)."""
+    torch.set_num_threads(1)
+    loaded = load_policy(checkpoint, device="cpu")
+    cfg, venv, env_pre, env_post = task_rollout_env(loaded, "chain", 1, split)
+    return loaded, cfg, venv, venv.envs[0].unwrapped, env_pre, env_post
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("checkpoint")
@@ -103,10 +112,7 @@ def main() -> None:
     ap.add_argument("--split", default="val")
     ap.add_argument("--out", default=None, help="write the per-chain rows here (JSON)")
     args = ap.parse_args()
-    torch.set_num_threads(1)
-    loaded = load_policy(args.checkpoint, device="cpu")
-    cfg, venv, env_pre, env_post = task_rollout_env(loaded, "chain", 1, args.split)
-    env = venv.envs[0].unwrapped
+    loaded, cfg, venv, env, env_pre, env_post = chain_env_of(args.checkpoint, args.split)
     rows = []
     for seed in range(args.chains):
         chain = run_chain(loaded, venv, env, env_pre, env_post, seed, False)
