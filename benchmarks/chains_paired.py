@@ -18,14 +18,19 @@ import json
 from pathlib import Path
 
 
-def lengths(path: Path) -> list[int]:
-    """The chain lengths of an evaluation: a `lerobot-lfp eval --chains=N` output dir (its eval_info.json) or a json
-    file with the same `chains.lengths` (the study's `eval/chains_<policy>.json`)."""
+def chains_report(path: Path) -> dict:
+    """The `chains` report of an evaluation: a `lerobot-lfp eval --chains=N` output dir (its eval_info.json) or a
+    json file with the same `chains` (the study's `eval/chains_<policy>.json`)."""
     info = path / "eval_info.json" if path.is_dir() else path
     if not info.exists():
         raise FileNotFoundError(f"{info} does not exist: expected a `lerobot-lfp eval --chains=N` output dir or its "
                                 "json")
-    return [int(x) for x in json.loads(info.read_text())["chains"]["lengths"]]
+    return json.loads(info.read_text())["chains"]
+
+
+def lengths(path: Path) -> list[int]:
+    """The chain lengths of an evaluation (every run, stream after stream, where it ran several)."""
+    return [int(x) for x in chains_report(path)["lengths"]]
 
 
 def later_subtasks(chain_lengths: list[int]) -> tuple[int, int]:

@@ -11,22 +11,20 @@ the study's 30,000):
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 import numpy as np
+from chains_paired import chains_report
 from scipy import stats
 
 
 def stream_lengths(path: Path, streams: int) -> np.ndarray:
-    """(streams, chains) lengths from an eval dir's eval_info.json, or the json itself."""
-    info = path / "eval_info.json" if path.is_dir() else path
-    report = json.loads(info.read_text())["chains"]
-    runs = np.asarray(report["lengths"], dtype=np.float64)
+    """(streams, chains) lengths of the first `streams` streams of an evaluation (`chains_paired.chains_report`)."""
+    report = chains_report(path)
     have = report.get("rng_streams", 1)
     if streams > have:
-        raise ValueError(f"{info} ran {have} streams; asked for {streams}")
-    return runs.reshape(have, -1)[:streams]
+        raise ValueError(f"{path} ran {have} streams; asked for {streams}")
+    return np.asarray(report["lengths"], dtype=np.float64).reshape(have, -1)[:streams]
 
 
 def main() -> None:

@@ -18,7 +18,6 @@ from lerobot_lfp.envs.scene import STATE_INDEX, STATE_NAMES
 from lerobot_lfp.envs.tasks import TASKS, snapshot
 from lerobot_lfp.envs.test_cases import case_seed
 from lerobot_lfp.evaluation.chains import RNG_STREAM_STRIDE, chain_report, evaluate_chains, samples_at_run_time
-from lerobot_lfp.policies.lmp.configuration_lmp import LMPConfig
 
 
 def test_chain_cases_are_seeded_distinct_and_use_five_different_tasks():
@@ -150,11 +149,12 @@ def test_a_report_over_random_streams_pools_the_runs_and_takes_its_interval_over
 
 class DrawnReplayPolicy(ReplayPolicy):
     """Replays each chain's expert actions whole, or only its first two subtasks, by a draw of torch's generator at
-    each reset: a policy whose chains depend on its random stream (an lmp config: `plan_sampling="sample"`)."""
+    each reset: a policy whose chains depend on its random stream."""
+
+    samples_at_run_time = True
 
     def __init__(self, whole: list[np.ndarray], two: list[np.ndarray]) -> None:
         super().__init__(whole)
-        self.config = LMPConfig(device="cpu")
         self.whole, self.two = whole, two
 
     def reset(self) -> None:
@@ -184,6 +184,17 @@ def test_chains_on_random_streams_repeat_the_same_chains_with_other_draws():
     assert fixed["chains"]["lengths"] == [5, 5] and "rng_streams" not in fixed["chains"]
     with pytest.raises(ValueError, match="rng_streams must be >= 1, got 0"):
         evaluate_chains(_identity_loaded(policy), env_cfg, 2, rng_streams=0)
+
+
+def test_the_policies_say_whether_they_draw_when_they_act(checkpoint_kinds):
+    from lerobot_lfp.evaluation.runner import load_policy
+
+    lmp, gcbc = (load_policy(checkpoint_kinds[k], device="cpu").policy for k in ("lmp", "gcbc"))
+    assert samples_at_run_time(lmp) and not samples_at_run_time(gcbc)  # lmp draws its plans; gcbc's head is MSE
+    lmp.config.plan_sampling = "mean"
+    assert not samples_at_run_time(lmp)
+    gcbc.config.action_head = "logistic_mixture"  # a mixture head draws its actions (action_sampling="sample")
+    assert samples_at_run_time(gcbc)
 
 
 def test_evaluate_chains_through_lerobots_rollout_measures_the_length():

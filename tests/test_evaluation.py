@@ -83,6 +83,7 @@ class ReplayPolicy(PreTrainedPolicy):
 
     config_class = GCBCConfig
     name = "replay"
+    samples_at_run_time = False
 
     def __init__(self, actions: list[np.ndarray]) -> None:
         super().__init__(GCBCConfig(device="cpu"))

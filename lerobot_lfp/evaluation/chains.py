@@ -86,13 +86,9 @@ def chain_report(lengths: list[int], chain_tasks: list[tuple[str, ...]], streams
 
 
 def samples_at_run_time(policy) -> bool:
-    """Whether the policy draws random numbers when it acts (another stream would change its chains)."""
-    config = policy.config
-    if config.type == "mpc":  # the planner samples its candidate action sequences
-        return True
-    if getattr(config, "plan_sampling", None) == "sample":
-        return True
-    return getattr(config, "action_head", "mse") != "mse" and getattr(config, "action_sampling", None) == "sample"
+    """Whether the policy draws random numbers when it acts (another stream would change its chains): its own
+    `samples_at_run_time`; a policy that does not say is taken to draw (extra streams cost time, not truth)."""
+    return bool(getattr(policy, "samples_at_run_time", True))
 
 
 def chain_markdown(report: dict, title: str) -> str:

@@ -150,7 +150,7 @@ PRESETS = {
         # mpc (when a preset names it) 256, the batch of results/mpc's 6,000 steps.
         batch_sizes={"lmp": 256, "gcbc": 256, "mpc": 256},
         # lmp draws its plans: on the same 100 validation chains its chosen checkpoint averaged 2.77 on one stream and
-        # 3.22 on another (twenty-seventh session), so its test chains average 5 streams (about 5 min each).
+        # 3.22 on another (twenty-seventh session), so its test chains average 5 streams (513 s for the five there).
         chain_rng_streams=5,
     ),
     "pixels": Preset(

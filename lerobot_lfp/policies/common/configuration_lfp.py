@@ -272,7 +272,7 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
                              f"rotation {self.relative_rotation_scale}")
         if not self.sampling_temperature > 0:
             raise ValueError(f"sampling_temperature must be > 0, got {self.sampling_temperature}")
-        if self.sampling_temperature != 1.0 and (self.action_head == "mse" or self.action_sampling != "sample"):
+        if self.sampling_temperature != 1.0 and not self.head_samples:
             # Only a sampled mixture head draws anything: elsewhere the setting would change nothing, silently.
             raise ValueError(f"sampling_temperature={self.sampling_temperature} acts only when a mixture head samples "
                              f"(action_head 'logistic_mixture' or 'gmm' with action_sampling='sample'); got "
@@ -301,6 +301,11 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
             raise ValueError(f"rotation_features {self.rotation_features!r} is not one of {ROTATION_FEATURES}")
         if self.num_bins < 2 or self.num_mixtures < 1:
             raise ValueError(f"need num_bins >= 2 and num_mixtures >= 1, got {self.num_bins}, {self.num_mixtures}")
+
+    @property
+    def head_samples(self) -> bool:
+        """Whether the action head draws its actions (a mixture head with action_sampling="sample"); MSE does not."""
+        return self.action_head != "mse" and self.action_sampling == "sample"
 
     # ----- LeRobot hooks -----------------------------------------------------------------------
     # Windows are kappa_high + 1 frames: one more than the longest kappa, so a window whose kappa a sampler

@@ -266,6 +266,11 @@ class LfpPolicy(PreTrainedPolicy):
     use_plan = False
     use_task = False
 
+    @property
+    def samples_at_run_time(self) -> bool:
+        """Whether acting draws from torch's generator (another random stream would change the rollouts)."""
+        return self.config.head_samples
+
     def __init__(self, config: LfpConfig, dataset_meta=None, **kwargs) -> None:
         super().__init__(config)
         config.validate_features()

@@ -24,6 +24,10 @@ class LMPPolicy(LfpPolicy):
         super().__init__(config, **kwargs)
         self.register_buffer("optimizer_steps", torch.zeros((), dtype=torch.long))
 
+    @property
+    def samples_at_run_time(self) -> bool:
+        return self.config.plan_sampling == "sample" or super().samples_at_run_time
+
     def reset(self) -> None:
         super().reset()
         self._plan: torch.Tensor | None = None

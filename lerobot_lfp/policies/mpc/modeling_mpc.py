@@ -47,6 +47,7 @@ def model_to_planned(model: Tensor) -> Tensor:
 class MPCPolicy(PreTrainedPolicy):
     config_class = MPCConfig
     name = "mpc"
+    samples_at_run_time = True  # the planner samples its candidate action sequences
 
     def __init__(self, config: MPCConfig, dataset_meta=None, **kwargs) -> None:
         super().__init__(config)
