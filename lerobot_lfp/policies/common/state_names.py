@@ -101,3 +101,23 @@ def state_name_index(names: list[str], prefixes: list[str], field: str) -> Tenso
     if unknown:
         raise ValueError(f"{field} {unknown} match none of observation.state's names {names}")
     return torch.tensor([i for i, n in enumerate(names) if any(n.startswith(p) for p in prefixes)], dtype=torch.long)
+
+
+# The proprioceptive parts of the playground's state (what a robot reads from itself: hand pose, gripper width, joint
+# positions) and its object parts (what only a simulator knows). A pixel policy reads the first and never the second.
+PROPRIO_PREFIXES = ("ee_", "gripper", "joint")
+OBJECT_PREFIXES = ("block_", "door", "drawer", "button_", "light_")
+
+
+def proprio_state_index(names: list[str], prefixes: tuple[str, ...] | list[str] = PROPRIO_PREFIXES) -> Tensor:
+    """Indices of the parts of observation.state named by `prefixes` (the proprioception); an error naming the
+    state's parts when none match, and when a matched part is one of the desk's objects (OBJECT_PREFIXES)."""
+    index = [i for i, n in enumerate(names) if any(n.startswith(p) for p in prefixes)]
+    if not index:
+        raise ValueError(f"no part of observation.state {names} starts with the proprioception prefixes "
+                         f"{list(prefixes)} (set --policy.proprio_prefixes)")
+    objects = [names[i] for i in index if names[i].startswith(OBJECT_PREFIXES)]
+    if objects:
+        raise ValueError(f"a pixel policy reads proprioception only, but proprio_prefixes {list(prefixes)} select "
+                         f"object state {objects}: the scene reaches a pixel policy through its cameras")
+    return torch.tensor(index, dtype=torch.long)
