@@ -132,6 +132,9 @@ def make_window_dataset(cfg, holdout: float = 0.0, held_out: dict | None = None)
     meta = LeRobotDatasetMetadata(cfg.dataset.repo_id, root=cfg.dataset.root, revision=cfg.dataset.revision)
     cameras = [k for k, ft in dataset_to_policy_features(meta.features).items() if ft.type is FeatureType.VISUAL]
     image_keys = cameras if cfg.policy.image_keys is None else list(cfg.policy.image_keys)
+    frame_arrays = None
+    if getattr(cfg.policy, "uses_vision", False):  # windows of cached embeddings in place of images
+        image_keys, frame_arrays = [], pixel_embeddings(cfg.policy, meta)
     all_episodes = list(cfg.dataset.episodes) if cfg.dataset.episodes is not None else list(range(meta.total_episodes))
     val_episodes = holdout_episodes(all_episodes, holdout)
     train_episodes = [e for e in all_episodes if e not in set(val_episodes)]
@@ -143,7 +146,8 @@ def make_window_dataset(cfg, holdout: float = 0.0, held_out: dict | None = None)
                                             episodes=episodes, seed=seed, window_frames=cfg.policy.window_frames,
                                             window_sampling=cfg.policy.window_sampling,
                                             short_window_share=cfg.policy.short_window_share,
-                                            short_kappa_high=cfg.policy.short_kappa_high)
+                                            short_kappa_high=cfg.policy.short_kappa_high,
+                                            frame_arrays=frame_arrays)
 
     selected = None if cfg.dataset.episodes is None and not val_episodes else train_episodes
     windows = windows_of(selected, cfg.seed or 0)
@@ -151,6 +155,20 @@ def make_window_dataset(cfg, holdout: float = 0.0, held_out: dict | None = None)
         held_out.update(windows=windows_of(val_episodes, 12345), meta=meta, episodes=val_episodes)
         logging.info("validation: %d held-out episodes %s", len(val_episodes), val_episodes)
     return FreshWindows(windows, meta, selected)
+
+
+def pixel_embeddings(policy_cfg, meta) -> dict:
+    """A pixel policy's training inputs from its cameras: the frozen encoder's embedding of every frame, cached."""
+    from lerobot_lfp.vision.embedding_cache import load_or_build_embeddings
+    from lerobot_lfp.vision.encoder import load_encoder, weights_digest
+
+    if policy_cfg.vision_encoder_path is None:
+        raise ValueError("training a pixel policy needs its encoder folder: set --policy.vision_encoder_path")
+    encoder = load_encoder(policy_cfg.vision_encoder_path)
+    if weights_digest(encoder) != policy_cfg.vision_encoder_digest:
+        raise ValueError(f"the encoder at {policy_cfg.vision_encoder_path} is not the one this policy was configured "
+                         f"with (digest {weights_digest(encoder)}, config {policy_cfg.vision_encoder_digest})")
+    return load_or_build_embeddings(meta.root, meta, encoder)
 
 
 class Validator:

@@ -86,6 +86,7 @@ class InMemoryWindows(torch.utils.data.Dataset):
         root: Path | None = None,
         window_frames: int | None = None,
         max_kappa: np.ndarray | None = None,
+        frame_arrays: dict[str, np.ndarray] | None = None,
     ):
         super().__init__()
         kappa_low, kappa_high = _check_kappas(kappa_low, kappa_high)
@@ -126,6 +127,13 @@ class InMemoryWindows(torch.utils.data.Dataset):
             if frame_task_index is None
             else torch.as_tensor(np.asarray(frame_task_index, dtype=np.int64))
         )
+        # Per-frame (N, ...) arrays served per window under their own keys, like the state (e.g. a frozen camera
+        # encoder's embeddings, `lerobot_lfp.vision.embedding_cache`).
+        self.frame_arrays = {key: torch.from_numpy(np.require(np.asarray(a, dtype=np.float32), requirements="CW"))
+                             for key, a in (frame_arrays or {}).items()}
+        for key, arr in self.frame_arrays.items():
+            if len(arr) != len(self.state):
+                raise ValueError(f"frame array {key!r} has {len(arr)} frames; the dataset has {len(self.state)}")
         self.images: dict[str, np.ndarray] = dict(images or {})
         self._image_paths = dict(image_paths or {})
         for key, arr in self.images.items():
@@ -213,6 +221,7 @@ class InMemoryWindows(torch.utils.data.Dataset):
         window_sampling: str = "uniform",
         short_window_share: float = 0.0,
         short_kappa_high: int = 33,
+        frame_arrays: dict[str, np.ndarray] | None = None,
     ) -> InMemoryWindows:
         """Load a LeRobot v3.0 dataset stored at ``root`` (no network).
 
@@ -221,6 +230,7 @@ class InMemoryWindows(torch.utils.data.Dataset):
         ``window_sampling``: "uniform" (kappa ~ U{kappa_low..kappa_high}, the paper's) or "scene_change"
         (kappa bounded by the end of the first scene change after the start, `lerobot_lfp.data.scene_changes`);
         with scene-change windows, `short_window_share` of the start frames draw kappa up to `short_kappa_high` only.
+        ``frame_arrays``: extra (N, ...) arrays over all of the dataset's frames, served per window under their keys.
         """
         from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
 
@@ -292,6 +302,7 @@ class InMemoryWindows(torch.utils.data.Dataset):
             root=root,
             window_frames=window_frames,
             max_kappa=max_kappa,
+            frame_arrays=frame_arrays,
         )
         ds.repo_id = repo_id
         ds.load_seconds = load_s
@@ -405,6 +416,8 @@ class InMemoryWindows(torch.utils.data.Dataset):
             "frame_index": start,
             "index": first,
         }
+        for key, arr in self.frame_arrays.items():
+            batch[key] = torch.from_numpy(np.take(arr.numpy(), gidx_np, axis=0))
         if with_images:
             for key in self.image_keys:
                 buf = reuse.get(key) if reuse is not None else None
@@ -512,6 +525,8 @@ class InMemoryWindows(torch.utils.data.Dataset):
             "frame_index": torch.tensor(start),
             "index": torch.tensor(first),
         }
+        for key, arr in self.frame_arrays.items():
+            item[key] = torch.from_numpy(np.take(arr.numpy(), gidx, axis=0))
         if self.image_keys:
             t_first, t_kappa = torch.tensor([first]), torch.tensor([kappa])
             for key in self.image_keys:

@@ -137,15 +137,27 @@ def save_encoder(encoder: CameraEncoders, folder: str | Path, extra: dict | None
     return folder
 
 
+def read_encoder_meta(folder: str | Path) -> dict:
+    """An encoder folder's JSON ({"spec": ..., "digest": ...}), its spec checked; an error naming what is missing."""
+    folder = Path(folder)
+    cfg_path, weights = folder / ENCODER_CONFIG, folder / ENCODER_FILE
+    if not cfg_path.is_file() or not weights.is_file():
+        raise FileNotFoundError(f"{folder} is not an encoder folder: expected {ENCODER_CONFIG} and {ENCODER_FILE} "
+                                f"(written by python -m lerobot_lfp.vision.train_encoder)")
+    meta = json.loads(cfg_path.read_text())
+    if not isinstance(meta, dict) or not isinstance(meta.get("spec"), dict) or not isinstance(meta.get("digest"), str):
+        raise ValueError(f"{cfg_path} holds no encoder spec and digest: {str(meta)[:200]}")
+    EncoderSpec(**meta["spec"])  # checks its values
+    return meta
+
+
 def load_encoder(folder: str | Path) -> CameraEncoders:
     """An encoder saved by `save_encoder`, frozen (eval mode, no gradients); its digest checked against its file."""
     from safetensors.torch import load_file
 
     folder = Path(folder)
-    cfg_path, weights = folder / ENCODER_CONFIG, folder / ENCODER_FILE
-    if not cfg_path.is_file() or not weights.is_file():
-        raise FileNotFoundError(f"{folder} is not an encoder folder: expected {ENCODER_CONFIG} and {ENCODER_FILE}")
-    meta = json.loads(cfg_path.read_text())
+    meta = read_encoder_meta(folder)
+    weights = folder / ENCODER_FILE
     encoder = CameraEncoders(EncoderSpec(**meta["spec"]))
     encoder.load_state_dict(load_file(str(weights)))
     digest = weights_digest(encoder)
@@ -160,3 +172,19 @@ def freeze(encoder: CameraEncoders) -> CameraEncoders:
     for p in encoder.parameters():
         p.requires_grad_(False)
     return encoder
+
+
+def make_vision_encoder(config) -> CameraEncoders:
+    """A pixel policy's frozen encoder: loaded from `config.vision_encoder_path` when that folder exists (its digest
+    must be the config's), else built from the config's vision_* fields for a checkpoint's weights to fill."""
+    path = config.vision_encoder_path
+    if path is not None and Path(path).is_dir():
+        encoder = load_encoder(path)
+        digest = weights_digest(encoder)
+        if config.vision_encoder_digest is not None and digest != config.vision_encoder_digest:
+            raise ValueError(f"the encoder at {path} has weights digest {digest}, the policy's config names "
+                             f"{config.vision_encoder_digest}: it was replaced since the policy was configured")
+        return encoder
+    spec = EncoderSpec(cameras=list(config.vision_cameras), image_size=config.vision_image_size,
+                       channels=list(config.vision_channels), embedding_dim=config.vision_embedding_dim)
+    return freeze(CameraEncoders(spec))

@@ -21,10 +21,17 @@ PROBE_GROUPS = {"block_xyz": ["block_x", "block_y", "block_z"], "block_quat": ["
                 "lights": ["light_red", "light_green", "light_blue"]}
 
 
+def ridge_predict(x_train: np.ndarray, y_train: np.ndarray, x_test: np.ndarray, alpha: float) -> np.ndarray:
+    """Ridge regression with an unpenalised intercept, in closed form."""
+    mx, my = x_train.mean(0), y_train.mean(0)
+    xc = (x_train - mx).astype(np.float64)
+    w = np.linalg.solve(xc.T @ xc + alpha * np.eye(xc.shape[1]), xc.T @ (y_train - my))
+    return (x_test - mx) @ w + my
+
+
 def probe(encoder_dir: str | Path, root: str | Path, holdout_episodes: list[int], alpha: float = 1.0,
           stride: int = 3) -> dict:
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
-    from sklearn.linear_model import Ridge
 
     from lerobot_lfp.data.frames import STATE_KEY, read_frames
 
@@ -45,7 +52,7 @@ def probe(encoder_dir: str | Path, root: str | Path, holdout_episodes: list[int]
     for group, parts in PROBE_GROUPS.items():
         cols = [names.index(p) for p in parts]
         y_train, y_test = state[train_idx][:, cols], state[test_idx][:, cols]
-        pred = Ridge(alpha=alpha).fit(x_train, y_train).predict(x_test)
+        pred = ridge_predict(x_train, y_train, x_test, alpha)
         ss_res = ((pred - y_test) ** 2).sum(0)
         ss_tot = ((y_test - y_test.mean(0)) ** 2).sum(0).clip(min=1e-12)
         out[group] = round(float(np.mean(1 - ss_res / ss_tot)), 3)

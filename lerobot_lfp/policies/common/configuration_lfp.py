@@ -8,6 +8,7 @@ window's length kappa ~ U{kappa_low..kappa_high} itself (hindsight relabelling: 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.configs.types import FeatureType, NormalizationMode
@@ -75,8 +76,14 @@ class WindowHooks:
     @property
     def state_dim(self) -> int:
         """The state the policy network sees: the dataset's observation.state, then any rotation features."""
-        from lerobot_lfp.policies.common.state_names import dataset_state_dim, rotation_feature_names
+        from lerobot_lfp.policies.common.state_names import (
+            dataset_state_dim,
+            policy_state_names,
+            rotation_feature_names,
+        )
 
+        if getattr(self, "uses_vision", False):  # proprioception + one embedding per camera
+            return len(policy_state_names(self))
         return dataset_state_dim(self) + len(rotation_feature_names(self))
 
     @property
@@ -106,6 +113,20 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     # every camera of the dataset, [] none (state only), or the listed ones (each must exist).
     # `state_embedding_dim=0`: no state MLP, the normalised state itself is the state's features.
     image_keys: list[str] | None = None
+    # Pixels (docs/pixels.md). With `vision_encoder_path` (a folder written by `python -m
+    # lerobot_lfp.vision.train_encoder`), the state the policy network sees is the proprioception (the parts of
+    # observation.state named by `proprio_prefixes`: hand pose, gripper width, joint positions) followed by the
+    # frozen encoder's standardised embedding of each of its cameras, at every step and for the goal; the block, door,
+    # drawer, buttons and lights reach the policy only through the images. The encoder's shape and weights digest are
+    # copied into the vision_* fields when the config is made, and its weights are saved inside the policy, so a
+    # checkpoint runs without the encoder folder. vision_embedding_dim=0: no encoder (a state policy).
+    vision_encoder_path: str | None = None
+    vision_cameras: list[str] = field(default_factory=list)
+    vision_image_size: int = 0
+    vision_channels: list[int] = field(default_factory=list)
+    vision_embedding_dim: int = 0
+    vision_encoder_digest: str | None = None
+    proprio_prefixes: list[str] = field(default_factory=lambda: ["ee_", "gripper", "joint"])
     state_hidden_dims: tuple[int, ...] = (256, 256)
     state_embedding_dim: int = 64
     image_embedding_dim: int = 64
@@ -221,6 +242,7 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        self.read_vision_encoder()
         if not 2 <= self.kappa_low <= self.kappa_high:
             raise ValueError(f"need 2 <= kappa_low <= kappa_high, got kappa_low={self.kappa_low}, "
                              f"kappa_high={self.kappa_high}")
@@ -332,6 +354,12 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     @property
     def camera_keys(self) -> list[str]:
         available = sorted(k for k, ft in self.input_features.items() if ft.type is FeatureType.VISUAL)
+        if self.uses_vision and self.input_features:
+            missing = [k for k in self.vision_cameras if k not in available]
+            if missing:
+                raise ValueError(f"the vision encoder reads cameras {missing} that the dataset or env does not give; "
+                                 f"it has {available or 'none'}")
+            return sorted(self.vision_cameras)
         if self.image_keys is None:
             return available
         missing = [k for k in self.image_keys if k not in available]
@@ -343,6 +371,40 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     def image_size(self) -> int:
         keys = self.camera_keys
         return self.input_features[keys[0]].shape[-1] if keys else 0
+
+    @property
+    def uses_vision(self) -> bool:
+        """Whether the policy sees its cameras through a frozen encoder and never the objects' state (pixels)."""
+        return self.vision_embedding_dim > 0
+
+    def read_vision_encoder(self) -> None:
+        """Copy the encoder folder's spec and digest into the vision_* fields, and refuse what a pixel policy may
+        not do. Reads only the folder's JSON (no torch)."""
+        # A checkpoint's config names its encoder's shape itself: the folder it was trained from may be gone.
+        from_checkpoint = self.uses_vision and not Path(self.vision_encoder_path or "").is_dir()
+        if self.vision_encoder_path is not None and not from_checkpoint:
+            from lerobot_lfp.vision.encoder import read_encoder_meta
+
+            meta = read_encoder_meta(self.vision_encoder_path)
+            spec = meta["spec"]
+            self.vision_cameras = list(spec["cameras"])
+            self.vision_image_size = int(spec["image_size"])
+            self.vision_channels = list(spec["channels"])
+            self.vision_embedding_dim = int(spec["embedding_dim"])
+            self.vision_encoder_digest = meta["digest"]
+        if not self.uses_vision:
+            return
+        if not self.vision_cameras or self.vision_image_size <= 0 or not self.vision_channels:
+            raise ValueError(f"vision_embedding_dim={self.vision_embedding_dim} needs vision_cameras, "
+                             f"vision_image_size and vision_channels (set --policy.vision_encoder_path to an encoder "
+                             f"folder), got {self.vision_cameras}, {self.vision_image_size}, {self.vision_channels}")
+        if self.window_sampling != "uniform":
+            raise ValueError(f"window_sampling={self.window_sampling!r} bounds windows by the objects' motion in "
+                             f"observation.state, which a pixel policy may not read: use "
+                             f"--policy.window_sampling=uniform --policy.short_window_share=0")
+        if self.image_keys is not None and sorted(self.image_keys) != sorted(self.vision_cameras):
+            raise ValueError(f"image_keys {self.image_keys} differ from the cameras {self.vision_cameras} the vision "
+                             f"encoder was trained on; leave image_keys unset for a pixel policy")
 
 
 

@@ -39,8 +39,15 @@ from lerobot_lfp.policies.common.logistic_mixture import (
     sample,
 )
 from lerobot_lfp.policies.common.processor_lfp import EE_POSE
-from lerobot_lfp.policies.common.state_names import default_goal_ignore, policy_state_names, state_name_index
+from lerobot_lfp.policies.common.state_names import (
+    default_goal_ignore,
+    pixel_proprio_index,
+    policy_state_names,
+    state_name_index,
+)
 from lerobot_lfp.policies.common.task_index import task_indices
+from lerobot_lfp.vision.embedding_cache import embedding_key
+from lerobot_lfp.vision.encoder import make_vision_encoder
 
 
 def window_lengths(valid: Tensor, kappa_low: int, kappa_high: int, generator: torch.Generator | None = None,
@@ -187,7 +194,8 @@ class SequencePolicyNet(nn.Module):
         super().__init__()
         self.config, self.use_goal, self.use_plan, self.num_tasks = config, use_goal, use_plan, num_tasks
         self.encoder = PerceptionEncoder(
-            state_dim=config.state_dim, image_keys=config.camera_keys, image_size=config.image_size,
+            state_dim=config.state_dim, image_keys=[] if config.uses_vision else config.camera_keys,
+            image_size=config.image_size,
             state_hidden=tuple(config.state_hidden_dims), state_out=config.state_embedding_dim,
             image_out=config.image_embedding_dim,
         )
@@ -279,6 +287,11 @@ class LfpPolicy(PreTrainedPolicy):
         self.config = config
         num_tasks = len(config.task_names) if self.use_task else 0
         self.net = SequencePolicyNet(config, self.use_goal, self.use_plan, num_tasks)
+        self.vision = None
+        if config.uses_vision:  # frozen: its weights ride in the checkpoint, never in the optimizer
+            self.vision = make_vision_encoder(config)
+        self.register_buffer("_proprio_index", pixel_proprio_index(config, dataset_meta) if config.uses_vision
+                             else None, persistent=False)
         self._scene_columns = self._scene_thresholds = None
         if config.window_sampling == "scene_change" and dataset_meta is not None:
             self._scene_columns, self._scene_thresholds = normalised_move_thresholds(dataset_meta)
@@ -303,7 +316,7 @@ class LfpPolicy(PreTrainedPolicy):
 
     # ----- LeRobot API -----------------------------------------------------------------------------
     def get_optim_params(self) -> dict:
-        return self.parameters()
+        return [p for p in self.parameters() if p.requires_grad]  # not a pixel policy's frozen encoder
 
     def reset(self) -> None:
         self._hidden: Tensor | None = None
@@ -346,7 +359,7 @@ class LfpPolicy(PreTrainedPolicy):
         if plan not in ("recognition", "proposal"):
             raise ValueError(f"plan {plan!r} is not 'recognition' or 'proposal'")
         cfg = self.config
-        state = batch[OBS_STATE] if state is None else state
+        state, images = self._perceive(batch[OBS_STATE] if state is None else state, batch)
         actions = batch[ACTION]
         b, k = actions.shape[:2]
         valid = ~batch.get(f"{ACTION}_is_pad", torch.zeros(b, k, dtype=torch.bool, device=actions.device))
@@ -360,7 +373,6 @@ class LfpPolicy(PreTrainedPolicy):
                 fit_rms_once(self.velocity_scale, change[:, : self.net.velocity_width], floor=1e-3)
         drawn = cfg.loss_steps and cfg.policy_network == "mlp"
         steps = loss_steps(mask, cfg.loss_steps, cfg.loss_step_position) if drawn else None  # (B, n), or every step
-        images = self._images(batch)
         stride = getattr(cfg, "recognition_stride", 1)
         goal_state = self._seen_goal(gather_frame(state, kappa - 1))
         if steps is None:
@@ -488,11 +500,10 @@ class LfpPolicy(PreTrainedPolicy):
 
     def _step(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor | None]:
         """Encode one observation and step the policy network: (hidden (B, 1, H), current pose (B, 1, 7) or None)."""
-        state = batch[OBS_STATE]
-        current, goal_state = self._split_goal(state)
         if self._steps == 0:
             self._check_no_unseen_cameras(batch)
-        images = self._images(batch)
+        state, images = self._perceive(batch[OBS_STATE], batch)
+        current, goal_state = self._split_goal(state)
         cur_images = {k: v[:, 0] if v.dim() == 5 else v for k, v in images.items()}
         features = self.net.encode(current[:, None], {k: v[:, None] for k, v in cur_images.items()})
         goal = z = None
@@ -612,6 +623,31 @@ class LfpPolicy(PreTrainedPolicy):
             if given:
                 raise ValueError(f"this {self.name} policy was trained on state only but the env gives cameras "
                                  f"{given}; evaluate it on a state-only env (--env.cameras=[])")
+
+    def _perceive(self, state: Tensor, batch: dict[str, Tensor]) -> tuple[Tensor, dict[str, Tensor]]:
+        """The state (..., D) and the images the network encodes. A state policy: observation.state and its cameras.
+        A pixel policy: the proprioception of observation.state followed by the frozen encoder's embedding of each
+        camera (a sampler's cached `observation.embeddings.<cam>` when the batch has them), and no images; the
+        objects' entries of observation.state are never read."""
+        if self.vision is None:
+            return state, self._images(batch)
+        parts = [state.index_select(-1, self._proprio_index)]
+        for camera in self.config.vision_cameras:
+            embedded = batch.get(embedding_key(camera))
+            if embedded is None:
+                if camera not in batch:
+                    raise ValueError(f"this pixel {self.name} policy reads camera {camera!r}, which is not in the "
+                                     f"batch (keys: {sorted(batch)}); run the env with that camera")
+                images = batch[camera]
+                if tuple(images.shape[:-3]) != tuple(state.shape[:-1]):
+                    raise ValueError(f"camera {camera!r} gives images of shape {tuple(images.shape)} for "
+                                     f"{OBS_STATE} of shape {tuple(state.shape)}: every state needs its image (a "
+                                     "goal-conditioned policy: the goal's images stacked like its state, "
+                                     "(B, 2, 3, H, W))")
+                with torch.no_grad():
+                    embedded = self.vision.embed(camera, images)
+            parts.append(embedded.to(state.dtype))
+        return torch.cat(parts, dim=-1), {}
 
     def _images(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
         missing = [k for k in self.config.camera_keys if k not in batch]

@@ -75,8 +75,20 @@ def rotation_feature_names(config) -> list[str]:
 
 
 def policy_state_names(config, dataset_meta=None) -> list[str]:
-    """The names of the state the policy network sees: the dataset's parts, then any rotation features."""
-    return state_names(config, dataset_meta) + rotation_feature_names(config)
+    """The names of the state the policy network sees: the dataset's parts, then any rotation features; for a pixel
+    policy (`config.uses_vision`), the proprioceptive ones among them, then `<camera>_emb<i>` per embedding entry."""
+    names = state_names(config, dataset_meta) + rotation_feature_names(config)
+    if not getattr(config, "uses_vision", False):
+        return names
+    proprio = [names[i] for i in proprio_state_index(names, config.proprio_prefixes).tolist()]
+    return proprio + [f"{camera.rsplit('.', 1)[-1]}_emb{i}" for camera in config.vision_cameras
+                      for i in range(config.vision_embedding_dim)]
+
+
+def pixel_proprio_index(config, dataset_meta=None) -> Tensor:
+    """For a pixel policy: the indices, in observation.state with its rotation features, of the proprioception."""
+    names = state_names(config, dataset_meta) + rotation_feature_names(config)
+    return proprio_state_index(names, config.proprio_prefixes)
 
 
 # What goal_ignore=None hides (the play policies' default): the desk's lights, whose toggles dwarf the goal - state
@@ -87,6 +99,8 @@ DESK_GOAL_IGNORE = ("light_",)
 def default_goal_ignore(config, dataset_meta=None) -> list[str]:
     """goal_ignore=None's list: the DESK_GOAL_IGNORE prefixes that name parts of observation.state (none when the
     state's parts have no names)."""
+    if getattr(config, "uses_vision", False):  # a pixel policy's state has no lights to hide
+        return []
     try:
         names = state_names(config, dataset_meta)
     except ValueError:
