@@ -1,6 +1,7 @@
-"""Copy the headline numbers of a finished `lerobot-lfp reproduce` run into the README's `study` block.
+"""Copy the headline numbers of a finished `lerobot-lfp reproduce` run into the README's `study` block, so every
+figure there is the committed `summary.json`'s.
 
-    .venv/bin/python benchmarks/study_readme.py results/state/summary.json [--run-note "..."]
+    .venv/bin/python benchmarks/study_readme.py results/state/summary.json [--hardware "2 CPU cores"]
 """
 
 from __future__ import annotations
@@ -21,40 +22,26 @@ def pct(x: float | None) -> str:
     return "n/a" if x is None else f"{100 * x:.1f}%"
 
 
-def block(s: dict, summary_path: Path, run_note: str | None = None) -> str:
-    """`run_note` replaces "N min on this 2-core machine" when the run was made of parts (its NOTES say which)."""
-    pol, paper = s["policies"], s["paper"]
-    run = run_note or f"{s['wall_time_s'] / 60:.0f} min on this 2-core machine"
-    lines = [f"Preset `{s['preset']}`, `{s['command']}`: {run}; "
-             f"full report in [{summary_path.parent}/README.md]({summary_path.parent}/README.md).", "",
-             "| | " + " | ".join(POLICIES) + " |", "|---|" + "---|" * len(POLICIES),
-             "| 18-task average (95% CI) | " + " | ".join(
-                 f"{pct(pol[n]['average'])} ({100 * pol[n]['ci95'][0]:.0f}-{100 * pol[n]['ci95'][1]:.0f})"
-                 for n in POLICIES) + " |",
-             "| paper | " + " | ".join(pct(paper["state"].get(n)) for n in POLICIES) + " |",
-             "| start perturbed 0.4 m | " + " | ".join(pct(pol[n]["perturbation"].get("0.40")) for n in POLICIES)
-             + " |",
-             "| paper, 0.4 m | " + " | ".join(pct(paper["perturbed_0.4m"].get(n)) for n in POLICIES) + " |", ""]
-    cov = s["coverage"]
-    ratio = (cov.get("play_vs") or {})
-    resets = (f" ({ratio['demos_with_resets']:.2f}x with each demo charged a scene reset; paper 4.2x)"
-              if "demos_with_resets" in ratio else " (paper 4.2x)")
-    chains = s.get("chains") or {}
-    chain_line = (f" Chains of five goals ({', '.join(sorted({str(c['chains']) for c in chains.values()}))} test "
-                  "chains), average length: "
-                  + ", ".join(f"{n} {c['average_length']:.2f}"
-                              + (f" (over {c['rng_streams']} random streams)" if "rng_streams" in c else "")
-                              for n, c in chains.items())
-                  + "." if chains else "")
-    lines.append(f"Coverage at {cov['at_minutes']:g} min of collection: play / demos "
-                 f"{ratio.get('demos', 0):.2f}x{resets}, play / random {ratio.get('random', 0):.2f}x "
-                 "(paper 14.4x). Play budget (LMP, "
-                 f"{s['ablation']['steps']} steps, picked on validation): " + ", ".join(
-                     f"{m} min {pct(v['average'])}" for m, v in s["ablation"]["play_minutes"].items())
-                 + f"; BC on {s['ablation']['bc_demo_minutes']:g} min of demos {pct(s['ablation']['bc_average'])}."
-                 + chain_line)
+def block(s: dict, summary_path: Path, hardware: str) -> str:
+    pol, paper, chains = s["policies"], s["paper"], s.get("chains") or {}
+    v = s["versions"]
+    n_cases = s["preset_config"]["test_episodes_per_task"]
+    lines = [f"`{s['command']}` at commit `{v['git_commit']}`: {s['wall_time_s'] / 60:.1f} min on {hardware} "
+             f"(Python {v['python']}, LeRobot {v['lerobot']}); full report in "
+             f"[{summary_path.parent}/README.md]({summary_path.parent}/README.md).", "",
+             f"| policy | 18 tasks x {n_cases} test cases (95% CI) | paper | start moved 0.4 m | paper, 0.4 m "
+             "| chains of 5 goals: average length |", "|---|---|---|---|---|---|"]
+    for n in POLICIES:
+        p = pol[n]
+        chain = f"{chains[n]['average_length']:.2f}" if n in chains else "n/a"
+        lines.append(f"| `{n}` | {pct(p['average'])} ({100 * p['ci95'][0]:.0f}-{100 * p['ci95'][1]:.0f}) | "
+                     f"{pct(paper['state'].get(n))} | {pct(p['perturbation'].get('0.40'))} | "
+                     f"{pct(paper['perturbed_0.4m'].get(n))} | {chain} |")
+    abl = s["ablation"]
+    lines += ["", f"Play budget (lmp, {abl['steps']:,} steps): " + ", ".join(
+        f"{m} min {pct(a['average'])}" for m, a in abl["play_minutes"].items())
+        + f"; bc on {abl['bc_demo_minutes']:g} min of demos {pct(abl['bc_average'])}."]
     missed = [t["target"] for t in s["targets"] if not t["met"]]
-    lines.append("")
     lines.append("Targets missed: " + ("; ".join(missed) if missed else "none") + ".")
     return "\n".join(lines)
 
@@ -63,10 +50,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("summary", type=Path)
     parser.add_argument("--readme", type=Path, default=Path("README.md"))
-    parser.add_argument("--run-note", default=None,
-                        help='what the run was, for one made of parts (default: "N min on this 2-core machine")')
+    parser.add_argument("--hardware", default="2 CPU cores", help="the machine the run used, for the README")
     args = parser.parse_args()
-    body = block(json.loads(args.summary.read_text()), args.summary, args.run_note)
+    body = block(json.loads(args.summary.read_text()), args.summary, args.hardware)
     update_block(args.readme, "study", body)
     print(body)
 

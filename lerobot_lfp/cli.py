@@ -1,4 +1,5 @@
-"""The `lerobot-lfp` command line: data collection and pictures of the playground."""
+"""The `lerobot-lfp` command line: collect play, train and evaluate policies, run the study, replay and share
+them (one line per subcommand in the README's command reference)."""
 
 from __future__ import annotations
 
@@ -19,7 +20,10 @@ def _camera_args(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from lerobot_lfp import __version__
+
     parser = argparse.ArgumentParser(prog="lerobot-lfp", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     collect = sub.add_parser("collect", help="record play, expert demos or random exploration as a LeRobotDataset")
     kinds = collect.add_subparsers(dest="kind", required=True)
@@ -85,7 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-# ----- viz: rerun replay of rollouts and datasets (issue 5) ------------------------------------------------------
+# ----- viz: rerun replay of rollouts and datasets ----------------------------------------------------------------
 def _rerun_sink_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--save", type=Path, help="write the recording to this .rrd file (open it with `rerun FILE`)")
     p.add_argument("--spawn", action="store_true", help="also stream to a native rerun viewer (needs a display)")
@@ -139,7 +143,7 @@ def _viz(args: argparse.Namespace) -> None:
     print(result + (f"; wrote {args.save}" if args.save else ""))
 
 
-# ----- hub: datasets and policies on the Hugging Face Hub (issue 5) ----------------------------------------------
+# ----- hub: datasets and policies on the Hugging Face Hub --------------------------------------------------------
 def _hub_parsers(sub) -> None:
     hub = sub.add_parser("hub", help="push / pull datasets and policies to / from the Hugging Face Hub")
     ops = hub.add_subparsers(dest="hub_op", required=True)
