@@ -57,7 +57,7 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--play-minutes", type=float, default=60.0)
     parser.add_argument("--out", type=Path, default=Path("results/playground"))
-    parser.add_argument("--readme", type=Path, default=Path("README.md"), help="README whose tables to update")
+    parser.add_argument("--readme", type=Path, default=Path("docs/playground.md"), help="page whose tables to update")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     (args.out / "tasks.md").write_text(tasks_markdown())
