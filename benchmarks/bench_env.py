@@ -91,7 +91,8 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=6.0, help="timing window per measurement")
     parser.add_argument("--play-minutes", type=float, default=60.0)
     parser.add_argument("--out", type=Path, default=Path("results/playground/env_speed.json"))
-    parser.add_argument("--readme", type=Path, default=Path("README.md"), help="README whose speed table to update")
+    parser.add_argument("--readme", type=Path, default=Path("docs/benchmarks.md"),
+                        help="page whose speed table to update")
     args = parser.parse_args()
 
     state_env = PlaygroundEnv(task="all", cameras=())

@@ -6,7 +6,7 @@ learning shows in one run.
 
 Every row trains from scratch with the policy type's defaults (one thread, in this process, with
 `benchmarks/recipe_trials.py`'s loop: the same policy, processors and windows as `lerobot-lfp train`),
-on validation cases only. Writes `results/learning/bench.json` and the README's `learning` table.
+on validation cases only. Writes `results/learning/bench.json` and docs/benchmarks.md's `learning` table.
 
     .venv/bin/python benchmarks/bench_learning.py            # about 30 minutes on one core
     .venv/bin/python benchmarks/bench_learning.py --quick    # the smallest budget of each
@@ -83,7 +83,7 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--quick", action="store_true", help="only the smallest budget of each policy")
     p.add_argument("--out", type=Path, default=Path("results/learning/bench.json"))
-    p.add_argument("--readme", type=Path, default=Path("README.md"))
+    p.add_argument("--readme", type=Path, default=Path("docs/benchmarks.md"))
     a = p.parse_args()
     import torch
 

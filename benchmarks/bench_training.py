@@ -4,7 +4,7 @@
     .venv/bin/python benchmarks/bench_training.py --root outputs/play60 [--steps 150] [--policies lmp,gcbc]
 
 Reads lerobot-train's own log lines (`updt_s`, `data_s`: the mean update and data-loading time per step) and
-writes `results/training/throughput.json` and the README's throughput table.
+writes `results/training/throughput.json` and docs/benchmarks.md's throughput table.
 """
 
 from __future__ import annotations
@@ -58,7 +58,7 @@ def main() -> None:
                         "configs/lmp_pixels.json on the CPU (batch 8) to see whether it is data-bound")
     parser.add_argument("--pixel-repo-id", default="local/lfp_play_pixels")
     parser.add_argument("--out", type=Path, default=Path("results/training/throughput.json"))
-    parser.add_argument("--readme", type=Path, default=Path("README.md"))
+    parser.add_argument("--readme", type=Path, default=Path("docs/benchmarks.md"))
     args = parser.parse_args()
     result = {}
     for policy in args.policies.split(","):
