@@ -2,10 +2,11 @@
 
 `lerobot-lfp eval --chains=N --chain_streams=K` keeps every run's length, stream after stream. This takes the first
 K streams of each side, each chain's mean over them, and prints both averages (and each stream's) and the paired
-difference b - a with a 95% t-interval over the chains (twenty-seventh session: lmp trained 45,000 steps against
-the study's 30,000):
+difference b - a with a 95% t-interval over the chains, e.g. lmp trained 45,000 steps against the study's 30,000:
 
-    .venv/bin/python benchmarks/chains_streams_paired.py A.json B.json --streams 3
+    .venv/bin/python benchmarks/chains_streams_paired.py \
+        results/recipe/study_scale/lmp_45k/ck030000_chains_streams5.json \
+        results/recipe/study_scale/lmp_45k/ck045000_chains_run45k.json --streams 3
 """
 
 from __future__ import annotations

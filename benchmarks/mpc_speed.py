@@ -1,5 +1,5 @@
 """Planning time of the `mpc` policy per control step, one env, one CPU thread: the default settings and how the
-time grows with the number of samples and the horizon. Issue 11's target: at most 33 ms (real time at 30 Hz).
+time grows with the number of samples and the horizon. The target: at most 33 ms (real time at 30 Hz).
 
     .venv/bin/python benchmarks/mpc_speed.py [--checkpoint DIR] [--out results/mpc/speed.md]
 

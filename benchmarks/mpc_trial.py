@@ -26,7 +26,7 @@ from lerobot_lfp.envs.configuration_playground import PlaygroundEnvConfig  # noq
 from lerobot_lfp.envs.tasks import TASKS  # noqa: E402
 from lerobot_lfp.evaluation.runner import evaluate, load_policy  # noqa: E402
 
-# The tasks issue 11's target names: mpc with goal states at least matches GCBC on these.
+# The tasks of mpc's target: with goal states it at least matches GCBC on these (docs/mpc.md).
 TASK_SETS = {"doors_drawers_buttons": ["open_sliding", "close_sliding", "open_drawer", "close_drawer",
                                        "push_red_button", "push_green_button", "push_blue_button"],
              "all": list(TASKS)}

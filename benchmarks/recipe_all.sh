@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Rerun every recipe trial of results/recipe/README.md, two at a time (one per core), appending to
-# outputs/recipe/trials.jsonl (and gc_mlp.jsonl). About 4 hours on this 2-core machine; validation cases only.
+# Rerun the recipe grid (results/recipe/trials/recipe_grid.jsonl, gc_mlp_reference.jsonl), two at a time (one per
+# core), appending to outputs/recipe/trials.jsonl (and gc_mlp.jsonl); `recipe_report.py --new ... --into NAME` keeps
+# them. About 4 hours on this 2-core machine; validation cases only.
 #   bash benchmarks/recipe_all.sh            # everything
 #   bash benchmarks/recipe_all.sh bc         # only the lines whose name starts with "bc" (gcmlp: the play MLPs)
 set -euo pipefail
@@ -32,7 +33,7 @@ TRIALS=(
   "lmp-rel-mse-bin-beta1e-4|--policy lmp $G --set action_head=mse beta=0.0001"
   # longer: 180 minutes of play, 12,000 steps, validated every 3,000
   "gcbc-rel-mse-bin-180min-curve|--policy gcbc --play-minutes 180 --steps 12000 --tasks all --cases 4 --val-at 3000 6000 9000 --set action_head=mse"
-  # action chunks, the MLP policy network, goals at least 16 steps ahead, goal - state (session 2)
+  # action chunks, the MLP policy network, goals at least 16 steps ahead, goal - state
   "gcbc-rel-mse-bin-chunk8|--policy gcbc $G --set chunk_size=8 n_action_steps=8"
   "gcbc-rel-mse-bin-chunk16|--policy gcbc --steps 6000 --val-at 3000 --tasks all --cases 4 --set chunk_size=16 n_action_steps=16"
   "gcbc-mlp|--policy gcbc $G --set policy_network=mlp"
@@ -52,17 +53,17 @@ TRIALS=(
   "gcbc-defaults-9k-c8-s1|--policy gcbc --steps 9000 --val-at 3000 6000 --tasks all --cases 8 --seed 1"
   "gcbc-mlp-recipe-9k-c8-s1|--policy gcbc --steps 9000 --val-at 3000 6000 --tasks all --cases 8 --seed 1 --set policy_network=mlp $R"
 )
-# Every gcbc / lmp trial above ran against the defaults of its day: the GRU with one action a step. Those are
-# pinned first, so each line still means what it measured (its own settings come after and win).
+# The gcbc / lmp trials above compare against the GRU with one action a step (the defaults they ran against).
+# Those are pinned first, so each line still means what it measured (its own settings come after and win).
 OLD="policy_network=rnn chunk_size=1 n_action_steps=1 kappa_low=16 min_goal_offset=0 goal_state_difference=false \
 kappa_high=32 window_sampling=uniform loss_steps=0 continuous_loss_weight=1"
-# lmp's own field of those days (the paper's: recognition over every frame).
+# lmp's own field there (the paper's: recognition over every frame).
 OLD_LMP="recognition_stride=1"
-# bc's and mtbc's defaults before session 4: the same GRU with one action a step.
+# bc's and mtbc's baseline: the same GRU with one action a step.
 OLD_DEMO="policy_network=rnn chunk_size=1 n_action_steps=1 loss_steps=0 continuous_loss_weight=1"
-# Every gcbc / lmp trial up to the eighth session's ran against the play defaults before that session's (and at a
-# constant learning rate, the play policies' until the twenty-second / twenty-fifth session): pinned under
-# everything else (a trial's own settings and the older pins above come after and win).
+# The gcbc / lmp trials of this grid ran against the play defaults that window_start_and_standardisation.jsonl
+# replaced, at a constant learning rate: pinned under everything else (a trial's own settings and the pins above
+# come after and win).
 PRE8="state_embedding_dim=64 standardise_goal_difference=false optimizer_lr=2e-4 relative_targets=reach \
 continuous_loss_weight=25 short_window_share=0 loss_steps=16 loss_step_position=uniform lr_schedule=constant"
 PRE8_LMP="beta=0.01 replan_every=32"
@@ -70,12 +71,12 @@ pin() {  # pin <arguments> <pins...>: put the pins first in the trial's --set
   local args=$1; shift
   if [[ $args == *"--set "* ]]; then echo "${args/--set /--set $* }"; else echo "$args --set $*"; fi
 }
-play_pins() {  # the pre-eighth-session play defaults for a gcbc / lmp trial, nothing for bc / mtbc
+play_pins() {  # the PRE8 play defaults for a gcbc / lmp trial, nothing for bc / mtbc
   [[ $1 == *"--policy lmp"* ]] && { echo "$PRE8 $PRE8_LMP"; return; }
   [[ $1 == *"--policy gcbc"* ]] && echo "$PRE8"
   return 0
 }
-# Session 3's trials ran against the defaults of sessions 3-7 (the play recipe below is what they made it): only PRE8.
+# The NEW trials ran against the play recipe they chose (below): only PRE8 is pinned.
 B="--steps 2000 --cases 20"  # bc: 100 demos of one task, 20 validation cases
 M="--steps 3000 --tasks all --cases 4"  # mtbc: 100 demos of each task
 S3="--steps 3000 --tasks all --cases 8 --set window_sampling=scene_change kappa_high=200 loss_steps=16"
@@ -85,7 +86,7 @@ NEW=(
   "gcbc-scene200-cw25-lr1e-3-c8|--policy gcbc $S3 continuous_loss_weight=25 optimizer_lr=0.001"
   "lmp-scene200-cw25-stride4-c8|--policy lmp $S3 continuous_loss_weight=25 recognition_stride=4"
   "gcbc-scene200-cw100-c8|--policy gcbc $S3 continuous_loss_weight=100"
-  # session 4: the shared recipe (MLP, chunks of 16, 16 loss steps, weight 25) on demos, against the GRU
+  # the shared recipe (MLP, chunks of 16, 16 loss steps, weight 25) on demos, against the GRU
   "bc-mlp-chunk16-cw25|--policy bc $B"
   "bc-mlp-chunk16-cw25-s1|--policy bc $B --seed 1"
   "bc-mlp-chunk16-cw25-rel|--policy bc $B --set action_space=relative"
@@ -120,7 +121,7 @@ GCMLP=(
   "gcmlp-60-chunk16-exec16-c8-fixedscale|--cases 8 --chunk 16 --exec 16 --fixed-scale"
   "gcmlp-60-chunk16-exec16-c8-g1-32|--cases 8 --chunk 16 --exec 16 --goal-low 1 --goal-high 32"
   "gcmlp-60-chunk16-exec16-c8-nodiff|--cases 8 --chunk 16 --exec 16 --no-diff"
-  # session 3: goals up to the end of the first scene change (--until-event), half or all of the samples
+  # goals up to the end of the first scene change (--until-event), half or all of the samples
   "gcmlp-60-chunk16-ue200-c8|--cases 8 --chunk 16 --exec 16 --until-event 200"
   "gcmlp-60-chunk16-ue200-c8-s1|--cases 8 --chunk 16 --exec 16 --until-event 200 --seed 1"
   "gcmlp-60-chunk16-ue200-mix05-c8|--cases 8 --chunk 16 --exec 16 --until-event 200 --event-mix 0.5"
@@ -133,7 +134,7 @@ GCMLP=(
 if [[ -z "${1:-}" || "${1:-}" == gcmlp* ]]; then
   for g in "${GCMLP[@]}"; do [[ -n "${1:-}" && "${g%%|*}" != "$1"* ]] && continue; $GC ${g#*|} --name "${g%%|*}" 2>/dev/null; done
 fi
-# Session 8 (results/recipe/README.md, "Eighth session"): `bash benchmarks/recipe_all.sh s8`, to trials_session8 rows.
+# `bash benchmarks/recipe_all.sh s8`: the rows of results/recipe/trials/window_start_and_standardisation.jsonl.
 S8T="--steps 3000 --tasks all --cases 8 --data-seed 0 --eval-seed 0"
 C8="state_embedding_dim=0 optimizer_lr=1e-3 relative_targets=standard continuous_loss_weight=1 short_window_share=0.5"
 ST8="$C8 loss_steps=1 loss_step_position=start"

@@ -51,8 +51,11 @@ def curve_of(r: dict) -> str:
 
 
 def table(rows: list[dict]) -> str:
-    lines = ["| trial | policy | data | steps | seed | overrides | validation success | grasp_* (each) | "
-             "train loss | run-time variants / curve |", "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| trial | policy | data | steps | seed | overrides | validation success | grasp_* (each) | "
+        "train loss | run-time variants / curve |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         v = r["val_success"]
         n = r["cases"] * (len(v) - 1)
@@ -60,50 +63,74 @@ def table(rows: list[dict]) -> str:
         sets = " ".join(f"{k}={val}" for k, val in r["set"].items()) or "(defaults)"
         extra = "; ".join(f"{k}: {100 * s['average']:.1f}%" for k, s in r.get("variants", {}).items())
         extra = curve_of(r) if curve_of(r) != "-" else (extra or "-")
-        lines.append(f"| {r['name']} | {r['policy']} | {r['data']} | {r['steps']:,} | {r.get('seed', 0)} | "
-                     f"`{sets}` | **{100 * v['average']:.1f}%** of {n} | {grasps} | "
-                     f"{r['last']['action_nll']:.3g} | {extra} |")
+        lines.append(
+            f"| {r['name']} | {r['policy']} | {r['data']} | {r['steps']:,} | {r.get('seed', 0)} | "
+            f"`{sets}` | **{100 * v['average']:.1f}%** of {n} | {grasps} | "
+            f"{r['last']['action_nll']:.3g} | {extra} |"
+        )
     return "\n".join(lines)
 
 
-GC_MLP_DEFAULTS = {"seed": 0, "head": "mse", "chunk": 1, "exec": 1, "keep": "all", "abs": False, "no_diff": False,
-                   "fixed_scale": False, "until_event": 0, "event_mix": 1.0, "velocity": 0, "reach_scale": False,
-                   "pose_weight": 1.0}
+GC_MLP_DEFAULTS = {
+    "seed": 0,
+    "head": "mse",
+    "chunk": 1,
+    "exec": 1,
+    "keep": "all",
+    "abs": False,
+    "no_diff": False,
+    "fixed_scale": False,
+    "until_event": 0,
+    "event_mix": 1.0,
+    "velocity": 0,
+    "reach_scale": False,
+    "pose_weight": 1.0,
+}
 
 
 def gc_mlp_table(rows: list[dict]) -> str:
-    lines = ["| run | play | goal offset | steps x batch | changes from the script's defaults | validation success | "
-             "grasp_* (each) | buttons (each) | curve |", "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| run | play | goal offset | steps x batch | changes from the script's defaults | validation success | "
+        "grasp_* (each) | buttons (each) | curve |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         v = r["val_success"]
         n = r["cases"] * (len(v) - 1)
         changes = " ".join(f"{k}={r.get(k)}" for k, d in GC_MLP_DEFAULTS.items() if r.get(k, d) != d)
         grasps = " / ".join(f"{100 * v[t]:.0f}" for t in GRASPS)
         buttons = " / ".join(f"{100 * v[f'push_{c}_button']:.0f}" for c in ("red", "green", "blue"))
-        lines.append(f"| {r['name']} | {r['minutes']} min | {r['goal_low']}-{r['goal_high']} | "
-                     f"{r['steps']:,} x {r['batch']} | `{changes or '-'}` | **{100 * v['average']:.1f}%** of {n} | "
-                     f"{grasps} | {buttons} | {curve_of(r)} |")
+        lines.append(
+            f"| {r['name']} | {r['minutes']} min | {r['goal_low']}-{r['goal_high']} | "
+            f"{r['steps']:,} x {r['batch']} | `{changes or '-'}` | **{100 * v['average']:.1f}%** of {n} | "
+            f"{grasps} | {buttons} | {curve_of(r)} |"
+        )
     return "\n".join(lines)
 
 
 def commit() -> str:
     try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                              check=True).stdout.strip()
+        return subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, check=True
+        ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
 
 
 def readme(trials: Path) -> str:
-    parts = ["# Recipe trials: validation success of each setting against its alternative", "",
-             f"Written by `.venv/bin/python benchmarks/recipe_report.py` at commit `{commit()}` from the rows in "
-             "`trials/*.jsonl`; [docs/policies.md](../../docs/policies.md) reads them into the table of defaults "
-             "and what each won against. Every success is on validation cases (`--env.split=val`), never on the "
-             "test cases. A row is one `benchmarks/recipe_trials.py` run (one for `gc_mlp_reference.py`); its "
-             "`set` overrides the policy type's defaults as they were at the commit that ran it, so a row "
-             "compares with the other rows of its own file. `bash benchmarks/recipe_all.sh` reruns the grid of "
-             "`recipe_grid.jsonl` and the reference MLPs; `study_scale/` holds evaluations of the study's own "
-             "checkpoints and runs (named for what they compare).", ""]
+    parts = [
+        "# Recipe trials: validation success of each setting against its alternative",
+        "",
+        f"Written by `.venv/bin/python benchmarks/recipe_report.py` at commit `{commit()}` from the rows in "
+        "`trials/*.jsonl`; [docs/policies.md](../../docs/policies.md) reads them into the table of defaults "
+        "and what each won against. Every success is on validation cases (`--env.split=val`), never on the "
+        "test cases. A row is one `benchmarks/recipe_trials.py` run (one for `gc_mlp_reference.py`); its "
+        "`set` overrides the policy type's defaults as they were at the commit that ran it, so a row "
+        "compares with the other rows of its own file. `bash benchmarks/recipe_all.sh` reruns the grid of "
+        "`recipe_grid.jsonl` and the reference MLPs; `study_scale/` holds evaluations of the study's own "
+        "checkpoints and runs (named for what they compare).",
+        "",
+    ]
     for path in sorted(trials.glob("*.jsonl")):
         rows = rows_of(path)
         parts += [f"## `{path.name}`", "", gc_mlp_table(rows) if path.stem == GC_MLP else table(rows), ""]

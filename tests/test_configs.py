@@ -39,7 +39,7 @@ PLAY_RECIPE_CONFIGS = [p for p in CONFIGS if p.stem.endswith(("_paper", "_pixels
 
 @pytest.mark.parametrize("path", PLAY_RECIPE_CONFIGS, ids=lambda p: p.stem)
 def test_paper_and_pixel_configs_pin_the_paper_policy_network(path):
-    """The defaults move with each session's trials; these configs must keep meaning the paper's GRU recipe."""
+    """The defaults move with the recipe trials; these configs must keep meaning the paper's GRU recipe."""
     import json
 
     from lerobot_lfp.study.presets import PAPER_POLICY_NETWORK

@@ -264,7 +264,7 @@ def test_bad_input_errors(play_root, tmp_path):
     cls = PreTrainedConfig.get_choice_class("lmp")
     with pytest.raises(ValueError, match="kappa_low <= kappa_high.*kappa_low=40, kappa_high=32"):
         cls(kappa_low=40, kappa_high=32)
-    # A temperature on a head that draws nothing would change nothing (the twenty-seventh session's trial found it).
+    # A temperature on a head that draws nothing would change nothing: refused, not silently ignored.
     with pytest.raises(ValueError, match="sampling_temperature=0.5 acts only when a mixture head samples.*"
                                          "action_head='mse'"):
         cls(sampling_temperature=0.5)
@@ -445,8 +445,8 @@ def test_gmm_head_trains_ignores_actions_past_the_goal_and_decodes_a_component(p
 @pytest.mark.parametrize("steps", [500, 3000])
 def test_cosine_schedule_warms_up_and_ends_at_one_percent_whatever_the_run_length(steps):
     cfg = PreTrainedConfig.get_choice_class("gcbc")(lr_schedule="cosine", lr_warmup_fraction=0.1)
-    # The play policies decay (gcbc since the twenty-second session, lmp since the twenty-fifth); the demo policies and
-    # the paper recipe keep a constant rate.
+    # The play policies decay (docs/policies.md#defaults-and-why); the demo policies and the paper recipe keep a
+    # constant rate.
     assert [PreTrainedConfig.get_choice_class(t)().lr_schedule for t in ("lmp", "gcbc")] == ["cosine", "cosine"]
     assert PreTrainedConfig.get_choice_class("bc")().get_scheduler_preset() is None
     opt = torch.optim.Adam([torch.nn.Parameter(torch.zeros(1))], lr=cfg.optimizer_lr)

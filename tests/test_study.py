@@ -326,7 +326,7 @@ def test_demo_resets_delay_what_later_episodes_reach():
 def test_checkpoint_choice_breaks_ties_to_the_later_one_even_when_the_averages_differ_in_the_last_bits():
     from lerobot_lfp.study.eval_job import best_index
 
-    # the twenty-fourth session's lmp: 94 of 108 validation episodes at 15,000 and at 25,000 steps
+    # a study's lmp: 94 of 108 validation episodes at 15,000 and at 25,000 steps, averaged in another order
     assert best_index([0.7962962962962963, 0.8703703703703705, 0.8425925925925926, 0.8703703703703703]) == 3
     assert best_index([0.5, 0.75, 0.7]) == 1
     assert best_index([0.5]) == 0

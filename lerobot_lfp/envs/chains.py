@@ -11,10 +11,10 @@ release, a retreat) and sets a block it still holds down where it is, so the nex
 with an empty gripper. Those steps count towards the next subtask's 300 (the env hands the next goal over when the
 oracle fires). And each goal changes only its own subtask's part of the desk (the block, the door, the drawer or one
 light) beyond that, as every single-task case's goal does: a task whose expert run also moves another part (a drawer
-pushed on the way) is not drawn there, and the next candidate is tried from the same scene. Before the sixteenth
-session the expert stopped at each oracle and carried a block it held into the next subtask: 57% of the later goals
-of the 100 test chains changed a part besides their own, lmp reached 52% of those against 72% of the others, and
-mtbc, which sees no goal, did not lose on them (`benchmarks/chain_handovers.py`).
+pushed on the way) is not drawn there, and the next candidate is tried from the same scene. Why: an expert that
+stops at each oracle carries a block it holds into the next subtask, and 57% of the later goals of the 100 test
+chains then change a part besides their own; lmp reaches 52% of those against 72% of the others, while mtbc, which
+sees no goal, does not lose on them (docs/evaluation.md#chains).
 
 Cases are cached per (split, index) in the process: the validation of several checkpoints replays the same chains.
 """

@@ -8,7 +8,7 @@ where it came up inside a chain (attempted: reached in the chain; done: finished
 
 A policy that samples at run time (lmp's plans, a sampled mixture head, mpc's planner) gives each chain a different
 length on another random stream: on the same 100 validation chains, lmp's 30,000-step checkpoint of the state study
-averaged 2.77 on one stream and 3.22 on another (twenty-seventh session). `rng_streams=K` runs the same chains K
+averages 2.77 on one stream and 3.22 on another (docs/evaluation.md#chains). `rng_streams=K` runs the same chains K
 times, stream r seeding the policy's draws with `seed + r * RNG_STREAM_STRIDE` (stream 0 is the one-stream run), and
 reports the mean over all runs with a t-interval over the chains' own means: the chains are the sample, the streams
 only average out the policy's draws. A policy that draws nothing runs one stream (the others would repeat it).

@@ -43,7 +43,8 @@ def select(spec: dict, progress: bool = True) -> tuple[str, list[dict]]:
 def best_index(val_success: list[float]) -> int:
     """The index of the best validation success, the later one among equals. Successes are averages of per-task
     rates, so the same number of successes can differ in the last bits with the order of the sum (0.8703703703703705
-    against 0.8703703703703703, twenty-fourth session, where the earlier checkpoint won a tie): compare them rounded."""
+    against 0.8703703703703703 for 94 of 108 episodes each, and the earlier checkpoint would win the tie): compare
+    them rounded."""
     if not val_success:
         raise ValueError("no validation results to choose a checkpoint from")
     return max(range(len(val_success)), key=lambda i: (round(val_success[i], 9), i))

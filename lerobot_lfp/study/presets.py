@@ -1,5 +1,5 @@
 """The sizes of one run of the study. `smoke` checks the machinery in CI, `state` is sized for 2 CPU cores and 2.5 h
-(from the twelfth session's job times), `pixels` for one GPU."""
+(from its jobs' measured times), `pixels` for one GPU."""
 
 from __future__ import annotations
 
@@ -129,18 +129,18 @@ PRESETS = {
     "state": Preset(
         name="state", play_minutes=180, episode_minutes=3, demos_per_task=100, random_minutes=60,
         # lmp trains 30,000 steps: its validation success still rose there on 180 min of play (71.5 / 78.5 / 84.0% at
-        # 6k / 20k / 30k, results/recipe/, eleventh session). Fair budgets: gcbc as many steps as lmp (they differ
+        # 6k / 20k / 30k on validation). Fair budgets: gcbc as many steps as lmp (they differ
         # only by the plan); mtbc 15,000, lmp's steps per minute of data (167) on its 88 min of demos; each bc 1,000
-        # on ~5 min of demos, 1.2x lmp's steps per minute (2,000, its validation trials' budget, took 58 min of a core
-        # over the 18 tasks in the fourteenth session's run). Checkpoints every 5,000, chosen on 6 validation cases a
+        # on ~5 min of demos, 1.2x lmp's steps per minute (2,000, its validation trials' budget, takes 58 min of a core
+        # over the 18 tasks). Checkpoints every 5,000, chosen on 6 validation cases a
         # task (108 episodes).
         # mpc (not run by this preset, below): 6,000 steps, the budget of results/mpc (26 min on one core).
         steps={"lmp": 30000, "gcbc": 30000, "mtbc": 15000, "bc": 1000, "mpc": 6000},
         save_every={"lmp": 5000, "gcbc": 5000, "mtbc": 5000, "bc": 500, "mpc": 6000},
-        # Sized to 2.5 h from the twelfth and thirteenth sessions' job times (lmp 60-80 min, gcbc 14, a paper-recipe
-        # run of 5,000 steps 36, an evaluation 7-10): the play-budget ablation trains 5,000 steps on 30, 60 and all
-        # 180 min of play, each picked on validation at 2,500 or 5,000 (twenty-fifth session: the 180 min point was
-        # lmp's own 5,000-step checkpoint until lmp's rate decayed),
+        # Sized to 2.5 h from measured job times (lmp 60-80 min, gcbc 14, a paper-recipe run of 5,000 steps 36, an
+        # evaluation 7-10): the play-budget ablation trains 5,000 steps on 30, 60 and all 180 min of play, each
+        # picked on validation at 2,500 or 5,000 (its own run on all the play, not the main run's 5,000-step
+        # checkpoint, which under a decaying rate is taken at nearly the full rate),
         # the paper's recipe only lmp (5,000 steps of 64), perturbed starts at 0.2 and 0.4 m, and no mpc (its
         # training, planning evaluations and chains, about 50 min of a core: results/mpc, or the `smoke` preset).
         ablation_minutes=(30, 60), ablation_steps=5000, val_episodes_per_task=6, test_episodes_per_task=20,
@@ -149,8 +149,8 @@ PRESETS = {
         # lmp and gcbc train one step of each window (loss_step_position="start"): 256 windows, their trials' batch;
         # mpc (when a preset names it) 256, the batch of results/mpc's 6,000 steps.
         batch_sizes={"lmp": 256, "gcbc": 256, "mpc": 256},
-        # lmp draws its plans: on the same 100 validation chains its chosen checkpoint averaged 2.77 on one stream and
-        # 3.22 on another (twenty-seventh session), so its test chains average 5 streams (513 s for the five there).
+        # lmp draws its plans: on the same 100 validation chains its chosen checkpoint averages 2.77 on one stream and
+        # 3.22 on another (docs/evaluation.md#chains), so its test chains average 5 streams (513 s for the five).
         chain_rng_streams=5,
     ),
     "pixels": Preset(

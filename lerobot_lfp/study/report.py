@@ -15,7 +15,7 @@ from lerobot_lfp.study.presets import PAPER
 
 POLICIES = ("lmp", "gcbc", "bc", "mtbc")
 MPC_LABELS = {"mpc": "goal states", "mpc_classifier": "{examples}-example classifiers"}
-# The tasks issue 11's target names: mpc with goal states at least matches GCBC on them.
+# The tasks of mpc's target: with goal states it at least matches GCBC on them (docs/mpc.md).
 ARTICULATION_TASKS = ("open_sliding", "close_sliding", "open_drawer", "close_drawer", "push_red_button",
                       "push_green_button", "push_blue_button")
 

@@ -176,8 +176,8 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     # Rotation features (`processor_lfp.RotationFeaturesStep`): append each quaternion's rotation matrix's first two
     # columns (6 numbers, one value per rotation: R(q) = R(-q)) to observation.state after the normalizer.
     # "replace": also zero the normalised quaternions, so no part of the state jumps when a sign flips; "append":
-    # keep them; "none": off. "replace" lost to the play recipe's signed quaternions on validation (twentieth
-    # session, lmp at 3,000 steps, two seeds: 69.4 against 79.5%, results/recipe/).
+    # keep them; "none": off. "replace" lost to the play recipe's signed quaternions on validation (lmp at
+    # 3,000 steps, two seeds: 69.4 against 79.5%, results/recipe/trials/rotation_features.jsonl).
     rotation_features: str = "none"
     # Gaussian noise added to the normalised state while training (calvin_agent uses 0.01).
     state_noise_std: float = 0.0
@@ -350,8 +350,8 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
 class RecipeConfig(LfpConfig):
     """The part of the recipe all four types share (not registered itself): an MLP policy network, chunks of 16
     actions executed whole, the loss on 16 drawn steps of each window, and the continuous head's loss weighted 25x
-    against the gripper's. Each part won its trial on validation cases in results/recipe/ (gcbc on play in
-    sessions 2-3; bc on grasp_lift demos in session 4: 85% / 85% on two seeds against the GRU's 70% / 60%).
+    against the gripper's. Each part won its trial on validation cases (gcbc on play; bc on grasp_lift demos: 85% /
+    85% on two seeds against the GRU's 70% / 60%; results/recipe/trials/recipe_grid.jsonl, docs/policies.md).
     """
 
     policy_network: str = "mlp"
@@ -367,8 +367,8 @@ class PlayRecipeConfig(RecipeConfig):
     not registered itself.
 
     On top of RecipeConfig, what the play trials of results/recipe/ chose on validation cases: the network fed
-    goal - state, trained on steps at least 16 steps before their goal (session 2's head-to-head); windows bounded
-    by the first scene change after their start, up to 200 frames (session 3). configs/*_paper.json, *_pixels.json
+    goal - state, trained on steps at least 16 steps before their goal; windows bounded by the first scene change
+    after their start, up to 200 frames (docs/policies.md#defaults-and-why). configs/*_paper.json, *_pixels.json
     and the study's paper recipe (`study.presets.PAPER_POLICY_NETWORK`) pin the paper's GRU with one action a step
     on uniform windows instead.
     """
@@ -378,7 +378,7 @@ class PlayRecipeConfig(RecipeConfig):
     kappa_high: int = 200
     min_goal_offset: int = 16
     window_sampling: str = "scene_change"
-    # Eighth session (lmp 58.8% over three seeds against gcbc's former defaults' 49.1%, results/recipe/): the plain
+    # lmp 58.8% over three seeds against 49.1% without these (window_start_and_standardisation.jsonl): the plain
     # reference MLP's inputs (the normalised state itself, goal - state over its own RMS), learning rate,
     # standardised targets with one loss weight, goal mix; each window trained at its first step only.
     state_embedding_dim: int = 0
@@ -389,20 +389,20 @@ class PlayRecipeConfig(RecipeConfig):
     short_window_share: float = 0.5
     loss_steps: int = 1
     loss_step_position: str = "start"
-    # Fifteenth session (results/recipe/): with the lights in the goal the play policies pressed 0 of 60 button test
-    # cases. A light toggles once per press, so its standardised goal - state change is about 8 where a hand's is
-    # about 1, and it sent the hand away from the button; hidden, lmp pressed 24 of 24 validation cases. None hides
+    # With the lights in the goal the play policies press 0 of 60 button test cases (goal_lights.jsonl):
+    # a light toggles once per press, so its standardised goal - state change is about 8 where a hand's is
+    # about 1, and it sends the hand away from the button; hidden, lmp presses 24 of 24 validation cases. None hides
     # the desk's lights (`state_names.DESK_GOAL_IGNORE`) when observation.state names them and nothing otherwise; the
     # policy writes the list it used back here when it is built, so config.json names it.
     goal_ignore: list[str] | None = None
-    # Nineteenth session (results/recipe/): the block's quaternion, signed w >= 0, flips sign when the block turns
+    # continuous_quaternions.jsonl: the block's quaternion, signed w >= 0, flips sign when the block turns
     # past a half turn, and a quarter turn's goal - state then reads like three quarters the other way; a quarter of
-    # the rotations' validation cases do. Signed like the current state, lmp rose from 76.0 to 86.8% on two seeds at
-    # 6,000 steps (the rotations 9 to 26 of 32).
+    # the rotations' validation cases do. Signed like the current state, lmp reaches 86.8% against 76.0% on two seeds
+    # at 6,000 steps (the rotations 26 against 9 of 32).
     continuous_quaternions: bool = True
     # A rate that decays over the run (2% warm-up, then down to 1% of `optimizer_lr` at the last step, however long
-    # the run): gcbc 79.4 against 73.4% on three seeds at 15,000 steps (twenty-second session), lmp 91.7 against
-    # 84.4% on two seeds (twenty-fourth); at the study's 30,000 steps gcbc's test cases 78.3 against 65.3%.
+    # the run): gcbc 79.4 against 73.4% on three seeds at 15,000 steps, lmp 91.7 against 84.4% on two seeds
+    # (lr_schedule_{gcbc,lmp}.jsonl); at the study's 30,000 steps gcbc's test cases 78.3 against 65.3%.
     lr_schedule: str = "cosine"
 
 

@@ -1,9 +1,10 @@
 """Configuration of `--policy.type=lmp`.
 
 Play-LMP: a seq2seq CVAE. Plan recognition q(z | window) (a bidirectional GRU over the encoded window), plan
-proposal p(z | s_current, s_goal) (an MLP), and a GRU policy pi(a_t | s_t, s_goal, z) with a discretized logistic
-mixture head; loss = action NLL + beta * KL(q || p). At run time z is drawn from the proposal and re-planned every
-`replan_every` steps.
+proposal p(z | s_current, s_goal) (an MLP), and the play recipe's policy pi(a_t | s_t, s_goal, z) (an MLP predicting
+chunks of relative actions with an MSE head and a binary gripper; configs/lmp_paper.json keeps the paper's GRU with
+a discretized logistic mixture); loss = action loss + beta * KL(q || p). At run time z is drawn from the proposal
+and re-planned every `replan_every` steps (docs/policies.md).
 """
 
 from __future__ import annotations
@@ -27,7 +28,7 @@ class LMPConfig(PlayRecipeConfig):
     # Plan recognition reads every this-many-th frame of the window (1: all, the paper's), which keeps the play
     # recipe's windows of up to 200 frames cheap.
     recognition_stride: int = 4
-    # KL weight, < 1 as in the paper (its 0.01: configs/lmp_paper.json). 0.5 won on the study's play (twelfth session:
+    # KL weight, < 1 as in the paper (its 0.01: configs/lmp_paper.json). 0.5 wins on the study's play (beta.jsonl:
     # 56.2 / 56.2% against 0.05's 45.8 / 45.1% at 3,000 steps, training seeds 0 / 1; 66.0 against 52.8% at 6,000).
     beta: float = 0.5
     kl_warmup_steps: int = 0  # beta ramps linearly from 0 over this many optimizer steps

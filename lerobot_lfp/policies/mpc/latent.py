@@ -24,8 +24,8 @@ from lerobot_lfp.policies.mpc.dynamics import EnsembleDynamics
 
 class ImageDecoder(nn.Module):
     """(N, latent_dim) -> (N, cameras * 3, size, size) images: linear to a 4x4 map, then 2x upsampling; SiLU and a
-    linear output (as Dreamer's). With ReLU and a sigmoid output it went dead on a mostly dark scene: it drew the
-    mean image whatever the latent (measured on the toy of tests/test_mpc_latent.py, ninth session)."""
+    linear output (as Dreamer's). With ReLU and a sigmoid output it goes dead on a mostly dark scene: it draws the
+    mean image whatever the latent (measured on the toy of tests/test_mpc_latent.py)."""
 
     def __init__(self, latent_dim: int, cameras: int, size: int, channels: int = 64) -> None:
         super().__init__()

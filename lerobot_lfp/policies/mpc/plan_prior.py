@@ -1,4 +1,4 @@
-"""LMP's plan proposal as the planner's first proposal distribution (issue 11): `lerobot-lfp mpc-prior`.
+"""LMP's plan proposal as the planner's first proposal distribution: `lerobot-lfp mpc-prior`.
 
 Each planning step draws `prior_samples` latent plans z ~ p(z | s, g) from a trained, memoryless (`policy_network=mlp`)
 lmp policy, decodes each into the lmp's action chunk from the current pose, and turns the chunk into the planner's
