@@ -6,8 +6,8 @@ The new work dir links the source study's `data/` and marks its collections done
 `train_<policy>`, `eval_<policy>` and `chains_<policy>` with the preset's seed replaced (the seed also seeds the
 collections, which are not rerun; test and validation cases are seeded apart from it).
 
-    .venv/bin/python benchmarks/study_training_seed.py --from outputs/reproduce/state25 \
-        --work outputs/reproduce/state25_lmp_seed1001 --policy lmp --seed 1001 [--no-perturbed] [--no-chains]
+    .venv/bin/python benchmarks/study_training_seed.py --from outputs/reproduce/state \
+        --work outputs/reproduce/state_lmp_seed1001 --policy lmp --seed 1001 [--no-perturbed] [--no-chains]
 """
 
 from __future__ import annotations
