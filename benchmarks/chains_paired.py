@@ -5,10 +5,10 @@ ones, and one chain's draw moves it by up to 5: this prints, per pair, the avera
 or shorter, the first subtasks done, and the later subtasks (2-5) done of those reached, which is where a change in
 how a policy takes a new goal shows. Each side is a `lerobot-lfp eval --chains=N` output dir (its eval_info.json)
 or a json with the same `chains.lengths` (the study's `eval/chains_<policy>.json`, the files kept in results/),
-e.g. lmp's validation chains with `--policy.sampling_temperature=0.5` against the proposal's mean, at three checkpoints:
+e.g. lmp's validation chains with its plans drawn (the default) against the proposal's mean, at three checkpoints:
 
     .venv/bin/python benchmarks/chains_paired.py \
-        results/recipe/study_scale/lmp_sampling_temperature/ckSTEP_chains_temp05.json \
+        results/recipe/study_scale/lmp_plans_drawn/ckSTEP_chains_temp05.json \
         results/recipe/study_scale/lmp_plan_mean/ckSTEP_chains_mean.json --steps 020000 025000 030000
 """
 

@@ -18,6 +18,48 @@ from pathlib import Path
 
 GRASPS = ("grasp_lift", "grasp_upright", "grasp_flat")
 GC_MLP = "gc_mlp_reference"
+EVAL = (
+    "lerobot-lfp eval --policy.path=<checkpoint> --env.type=playground --env.cameras=[] --env.split=val "
+    "--eval.n_episodes=8 --output_dir=DIR"
+)
+CHAINS = (
+    "lerobot-lfp eval --policy.path=<checkpoint> --env.type=playground --env.cameras=[] --env.split=val "
+    "--chains=100 --output_dir=DIR"
+)
+# study_scale/: what each entry compares and the command that makes it; checkpoints are the state study's
+# (`<work>/train/<policy>/checkpoints/<step>/pretrained_model`) unless the entry trains its own.
+STUDY_SCALE = {
+    "lmp_45k": (
+        "lmp trained 45,000 steps with the state preset's settings, against the study's 30,000-step pick "
+        "(`ck030000_chains_streams5.json`)",
+        f"`{EVAL}`; `{CHAINS} --chain_streams=3`",
+    ),
+    "lmp_plan_mean": (
+        "the study's lmp with its plans taken as the proposal's mean",
+        f"`{EVAL} --policy.plan_sampling=mean`; `{CHAINS} --policy.plan_sampling=mean`",
+    ),
+    "lmp_plans_drawn": (
+        "the same checkpoints with their plans drawn (the default; these runs also set a sampling "
+        "temperature, which acts on nothing with the MSE head and is now refused)",
+        f"`{EVAL}`; `{CHAINS}`",
+    ),
+    "lmp_n_action_steps": (
+        "the study's lmp executing 16 (the default), 8 or 4 actions of each chunk",
+        f"`{EVAL} --policy.n_action_steps=K`; `{CHAINS} --policy.n_action_steps=K`",
+    ),
+    "lmp_constant_lr": (
+        "the whole state study with lmp at a constant learning rate (test cases)",
+        "`lerobot-lfp reproduce --preset state` with lmp's `lr_schedule=constant`",
+    ),
+    "lmp_seed1001": (
+        "the study's lmp retrained with training seed 1001 (test cases)",
+        "`benchmarks/study_training_seed.py --from <work> --work <new work> --policy lmp --seed 1001 --no-perturbed`",
+    ),
+    "gcbc_gmm_head_30k": (
+        "the study's gcbc jobs with `action_head=gmm` (test cases)",
+        "`lerobot-lfp reproduce --preset state --only eval_gcbc chains_gcbc` with gcbc's `action_head=gmm`",
+    ),
+}
 
 
 def lines_of(path: Path) -> list[str]:
@@ -134,7 +176,13 @@ def readme(trials: Path) -> str:
     for path in sorted(trials.glob("*.jsonl")):
         rows = rows_of(path)
         parts += [f"## `{path.name}`", "", gc_mlp_table(rows) if path.stem == GC_MLP else table(rows), ""]
-    return "\n".join(parts)
+    scale = trials.parent / "study_scale"
+    entries = sorted(p.name.split(".")[0].removesuffix("_eval").removesuffix("_chains") for p in scale.iterdir())
+    parts += ["## `study_scale/`", "", "| entry | compares | made by |", "|---|---|---|"]
+    for name in dict.fromkeys(entries):
+        what, command = STUDY_SCALE.get(name, ("(not described in recipe_report.STUDY_SCALE)", "-"))
+        parts.append(f"| `{name}` | {what} | {command} |")
+    return "\n".join(parts) + "\n"
 
 
 def main() -> None:
