@@ -2,7 +2,7 @@
 
 Why: play is multimodal (from one state and goal the operator may approach in several ways), and an MSE head
 averages the modes: a hand that should go straight down onto a button instead cuts the corner and lands beside it.
-The paper's per-dimension logistic mixture trained badly here (results/recipe/README.md); a mixture of a few
+The paper's per-dimension logistic mixture trains badly here (docs/policies.md#defaults-and-why); a mixture of a few
 diagonal Gaussians, each a whole chunk of future actions, keeps the modes apart and stays easy to train. At run
 time one component is chosen (the most likely, or drawn by weight) and its mean is the chunk.
 
