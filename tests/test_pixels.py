@@ -173,3 +173,21 @@ def test_a_replaced_encoder_file_is_refused(encoder_dir, tmp_path):
     (copy / "encoder_config.json").write_text(json.dumps(meta))
     with pytest.raises(ValueError, match="digest"):
         load_encoder(copy)
+
+
+def test_bad_pixel_input_is_named(pixel_root, encoder_dir, tmp_path):
+    meta = LeRobotDatasetMetadata(REPO, root=pixel_root)
+    policy = make_policy(_config("gcbc", encoder_dir), ds_meta=meta).eval()
+    pre, _ = make_pre_post_processors(policy.config, dataset_stats=meta.stats)
+    state, image = _frame(pixel_root, meta, 5)
+    with pytest.raises(ValueError, match=r"expected images of shape \(\.\.\., 3, 32, 32\)"):
+        _chunk(policy, pre, state, torch.zeros(1, 3, 48, 48), state, torch.zeros(1, 3, 48, 48))
+    policy.reset()
+    obs = {"observation.state": state, CAMERA: image, "observation.robot_state": {"goal_state": state}, "task": ["x"]}
+    with pytest.raises(ValueError, match="goal's images stacked"):
+        policy.predict_action_chunk(pre(obs))
+    spec = EncoderSpec(cameras=["observation.images.gripper"], image_size=32, embedding_dim=4)
+    from lerobot_lfp.vision.encoder import CameraEncoders
+
+    with pytest.raises(ValueError, match="does not have"):
+        load_or_build_embeddings(pixel_root, meta, CameraEncoders(spec), cache_dir=tmp_path)

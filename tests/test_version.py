@@ -20,5 +20,6 @@ def test_version_flag_prints_the_package_version(bin_dir, subprocess_env):
 def test_declared_versions_agree():
     declared = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["version"]
     cited = re.search(r"^version: (\S+)$", (ROOT / "CITATION.cff").read_text(), re.M).group(1)
-    changelog = re.search(r"^## (\S+)", (ROOT / "CHANGELOG.md").read_text(), re.M).group(1)
+    # the newest released version: the first heading after any "Unreleased" one
+    changelog = re.search(r"^## (?!Unreleased)(\S+)", (ROOT / "CHANGELOG.md").read_text(), re.M).group(1)
     assert declared == cited == changelog == lerobot_lfp.__version__
