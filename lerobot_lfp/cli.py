@@ -92,6 +92,9 @@ def _rerun_sink_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--serve", action="store_true", help="also stream to a `rerun --serve-web` web viewer")
     p.add_argument("--grpc-port", type=int, default=9876, help="rerun gRPC port for --spawn / --serve")
     p.add_argument("--web-port", type=int, default=9090, help="web viewer port for --serve")
+    p.add_argument("--bind", default="127.0.0.1",
+                   help="address the --serve servers listen on (default 127.0.0.1: this machine only; 0.0.0.0: "
+                        "every interface, anyone who can reach this machine can read the recording)")
 
 
 def _viz_parsers(sub) -> None:
@@ -120,8 +123,21 @@ def _viz_parsers(sub) -> None:
 def _viz(args: argparse.Namespace) -> None:
     from lerobot_lfp.viz.rerun_sinks import close_recording, open_recording
 
+    fresh_file = args.save is not None and not Path(args.save).exists()
     rec = open_recording(f"lerobot_lfp_{args.viz_kind}", save=args.save, spawn=args.spawn, serve=args.serve,
-                         grpc_port=args.grpc_port, web_port=args.web_port)
+                         grpc_port=args.grpc_port, web_port=args.web_port, bind=args.bind)
+    try:
+        result = _record(args, rec)
+    except BaseException:
+        if fresh_file:  # a recording that failed before it began leaves no file behind
+            rec.disconnect()
+            Path(args.save).unlink(missing_ok=True)
+        raise
+    close_recording(rec)
+    print(result + (f"; wrote {args.save}" if args.save else ""))
+
+
+def _record(args: argparse.Namespace, rec) -> str:
     if args.viz_kind == "rollout":
         from lerobot_lfp.viz.rollout import record_rollout
 
@@ -135,8 +151,7 @@ def _viz(args: argparse.Namespace) -> None:
 
         r = record_dataset_episode(args.root, args.episode, rec, window=args.window)
         result = f"episode {r.episode}: {r.frames} frames, {len(r.events)} oracle events"
-    close_recording(rec)
-    print(result + (f"; wrote {args.save}" if args.save else ""))
+    return result
 
 
 # ----- hub: datasets and policies on the Hugging Face Hub (issue 5) ----------------------------------------------

@@ -185,3 +185,83 @@ def patch_train_dataset(lerobot_train, make_dataset):
         return make_dataset(cfg), None
 
     return mock.patch.object(lerobot_train, "make_train_eval_datasets", make_train_eval_datasets)
+
+
+# ----- loading a policy's processors from a folder or the Hub (evaluation/runner.py) ---------------------------------
+# LeRobot's `DataProcessorPipeline.from_pretrained` (0.4.4 and 0.6 alike, `_resolve_step_class`) takes each step of
+# `policy_preprocessor.json` / `policy_postprocessor.json` either from its `registry_name` (a lookup in
+# `ProcessorStepRegistry`) or, without one, from its `class`: a dotted path it imports and calls with the step's
+# `config` before checking the result is a ProcessorStep. A folder naming `subprocess.Popen` runs a command on load.
+# `check_processor_steps` reads both files first and lets only registered steps through.
+
+PROCESSOR_CONFIG_NAMES = ("policy_preprocessor", "policy_postprocessor")
+
+
+class UntrustedStepError(ValueError):
+    """A processor config names a step that is not a registered ProcessorStep; nothing was imported or called."""
+
+
+def processor_step_registry() -> dict[str, type]:
+    """Registered processor step classes by registry name (LeRobot's and this package's)."""
+    from lerobot.processor.pipeline import ProcessorStepRegistry
+
+    return {name: ProcessorStepRegistry.get(name) for name in ProcessorStepRegistry.list()}
+
+
+def check_processor_config(config: dict, source: str) -> None:
+    """Refuse any step of one pipeline config that LeRobot would import or call without it being a registered
+    step: a `registry_name` must be registered; a `class` alone must be the dotted path of a registered class."""
+    registry = processor_step_registry()
+    by_path = {f"{c.__module__}.{c.__qualname__}": name for name, c in registry.items()}
+    steps = config.get("steps") if isinstance(config, dict) else None
+    if not isinstance(steps, list):
+        raise UntrustedStepError(f"{source}: expected a processor config with a 'steps' list, got "
+                                 f"{type(steps).__name__ if isinstance(config, dict) else type(config).__name__}")
+    for i, step in enumerate(steps):
+        if not isinstance(step, dict):
+            raise UntrustedStepError(f"{source}: step {i} is a {type(step).__name__}, expected an object")
+        name, path = step.get("registry_name"), step.get("class")
+        if name is not None:
+            if not isinstance(name, str) or name not in registry:
+                raise UntrustedStepError(f"{source}: step {i} registry_name {name!r} is not a registered processor "
+                                         "step; refused before loading (install the package that registers it)")
+            continue
+        if not isinstance(path, str) or path not in by_path:
+            raise UntrustedStepError(f"{source}: step {i} class {path!r} is not a registered processor step; "
+                                     "refused before importing it (a policy folder may only name registered steps)")
+
+
+def check_processor_steps(pretrained_path: str) -> None:
+    """`check_processor_config` for both processor configs of a local policy folder or a Hub id (downloaded the way
+    LeRobot downloads them, into the same cache). A config that is missing is left to LeRobot's own error."""
+    import json
+    from pathlib import Path
+
+    for stem in PROCESSOR_CONFIG_NAMES:
+        filename = f"{stem}.json"
+        local = Path(pretrained_path)
+        if local.is_dir():
+            path = local / filename
+            if not path.is_file():
+                continue
+        else:
+            from huggingface_hub import hf_hub_download
+            from huggingface_hub.errors import EntryNotFoundError
+
+            try:
+                path = Path(hf_hub_download(repo_id=str(pretrained_path), filename=filename))
+            except EntryNotFoundError:
+                continue
+        try:
+            config = json.loads(path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+            raise UntrustedStepError(f"{pretrained_path}/{filename} cannot be read as JSON ({e})") from None
+        check_processor_config(config, f"{pretrained_path}/{filename}")
+
+
+def make_pretrained_processors(policy_cfg, pretrained_path: str, **kwargs):
+    """LeRobot's `make_pre_post_processors` for a saved policy, after `check_processor_steps` passed."""
+    from lerobot.policies.factory import make_pre_post_processors
+
+    check_processor_steps(str(pretrained_path))
+    return make_pre_post_processors(policy_cfg=policy_cfg, pretrained_path=pretrained_path, **kwargs)

@@ -83,10 +83,12 @@ def load_policy(path: str | Path, device: str | None = None, policy_cfg=None) ->
     """
     import torch
     from lerobot.configs.policies import PreTrainedConfig
-    from lerobot.policies.factory import make_policy, make_pre_post_processors
+    from lerobot.policies.factory import make_policy
+    from safetensors import SafetensorError
 
     import lerobot_lfp
     from lerobot_lfp.envs.configuration_playground import PlaygroundEnvConfig
+    from lerobot_lfp.lerobot_compat import check_processor_steps, make_pretrained_processors
 
     lerobot_lfp.register()
     path = check_policy_path(path)
@@ -96,11 +98,36 @@ def load_policy(path: str | Path, device: str | None = None, policy_cfg=None) ->
         device = "cpu" if str(cfg.device).startswith("cuda") and not torch.cuda.is_available() else str(cfg.device)
     cfg.device = device
     cameras, size = policy_cameras(cfg)
-    policy = make_policy(cfg, env_cfg=PlaygroundEnvConfig(cameras=cameras, image_size=size))
+    env_cfg = PlaygroundEnvConfig(cameras=cameras, image_size=size)
+    check_policy_fits_env(path, cfg, env_cfg)
+    check_processor_steps(path)  # before anything of the folder is built: its processor steps may name any class
+    try:
+        policy = make_policy(cfg, env_cfg=env_cfg)
+    except SafetensorError as e:
+        raise ValueError(f"{path}: model.safetensors cannot be read ({_first_line(e)}); expected the complete file "
+                         "lerobot-train saved (copy or download it again)") from None
     policy.eval()
-    pre, post = make_pre_post_processors(policy_cfg=cfg, pretrained_path=path,
-                                         preprocessor_overrides={"device_processor": {"device": device}})
+    pre, post = make_pretrained_processors(cfg, path, preprocessor_overrides={"device_processor": {"device": device}})
     return LoadedPolicy(path, policy, pre, post)
+
+
+def check_policy_fits_env(path: str, policy_cfg, env_cfg) -> None:
+    """The policy's saved state and action sizes are the desk's: LeRobot builds the network from the env's features
+    and would fail loading the weights with a `size mismatch for <layer>` that names neither."""
+    from lerobot.utils.constants import ACTION, OBS_STATE
+
+    saved = {**(policy_cfg.input_features or {}), **(policy_cfg.output_features or {})}
+    desk = {OBS_STATE: env_cfg.features["agent_pos"].shape, ACTION: env_cfg.features[ACTION].shape}
+    differ = {k: (tuple(saved[k].shape), tuple(v)) for k, v in desk.items() if k in saved
+              and tuple(saved[k].shape) != tuple(v)}
+    if differ:
+        sizes = "; ".join(f"{k} {'x'.join(map(str, have))} (the desk's: {'x'.join(map(str, want))})"
+                          for k, (have, want) in differ.items())
+        raise ValueError(f"policy {path} was trained on other sizes than the playground desk has: {sizes}")
+
+
+def _first_line(e: BaseException) -> str:
+    return str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
 
 
 def tasks_for(policy_cfg, task: str) -> list[str]:

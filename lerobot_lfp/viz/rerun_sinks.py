@@ -1,7 +1,8 @@
 """Where a rerun recording goes: an .rrd file (headless), a spawned native viewer, or a served web viewer.
 
 Several at once are fine (rerun tees the stream). Serving starts `rerun --serve-web` as its own process, so the
-viewer keeps the data after this command exits and a browser can open it from another machine.
+viewer keeps the data after this command exits. Servers listen on 127.0.0.1 unless `bind` names another address
+(rerun's own default is every interface); a port that is taken is an error naming it.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from pathlib import Path
 
 DEFAULT_GRPC_PORT = 9876
 DEFAULT_WEB_PORT = 9090
+DEFAULT_BIND = "127.0.0.1"  # this machine only; `--bind 0.0.0.0` opens the servers to the network
 
 
 def rerun_executable() -> str:
@@ -26,29 +28,83 @@ def rerun_executable() -> str:
     return found
 
 
-def serve_web_viewer(grpc_port: int = DEFAULT_GRPC_PORT, web_port: int = DEFAULT_WEB_PORT,
-                     wait_s: float = 15.0) -> tuple[subprocess.Popen, str]:
-    """Start `rerun --serve-web` (a gRPC server plus a web viewer); returns (process, gRPC url to log to)."""
+def check_port_free(bind: str, port: int, flag: str) -> None:
+    """A clear error naming `port` when something already listens there: rerun's server would exit, and the data
+    logged to that port would go to whichever server holds it."""
     import socket
 
-    proc = subprocess.Popen([rerun_executable(), "--serve-web", "--port", str(grpc_port), "--web-viewer-port",
-                             str(web_port)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                            start_new_session=True)
+    with socket.socket(socket.AF_INET6 if ":" in bind else socket.AF_INET) as s:
+        try:
+            s.bind((bind, port))
+        except OSError as e:
+            raise ValueError(f"{flag} {port}: {bind}:{port} is already in use ({e.strerror}); stop what listens "
+                             f"there or pass another {flag}") from None
+
+
+def check_bind(bind: str) -> str:
+    """`bind` must be an IP address; a warning when it is not loopback (the recording is readable from the
+    network)."""
+    import ipaddress
+    import warnings
+
+    try:
+        address = ipaddress.ip_address(bind)
+    except ValueError:
+        raise ValueError(f"--bind {bind!r}: expected an IP address such as 127.0.0.1 or 0.0.0.0") from None
+    if not address.is_loopback:
+        warnings.warn(f"--bind {bind}: the rerun servers accept connections from other machines; anyone who can "
+                      "reach this one can read the recording", stacklevel=2)
+    return bind
+
+
+def _connect_host(bind: str) -> str:
+    """Where this machine reaches a server bound to `bind` (an any-address bind is reachable on loopback)."""
+    return "127.0.0.1" if bind in ("0.0.0.0", "::") else (f"[{bind}]" if ":" in bind else bind)
+
+
+def _start_server(args: list[str], bind: str, grpc_port: int, what: str, wait_s: float) -> subprocess.Popen:
+    """Start a `rerun` process listening on `grpc_port` and wait until that port is its, not another's."""
+    import socket
+
+    proc = subprocess.Popen([rerun_executable(), *args, "--bind", bind], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.PIPE, start_new_session=True)
     deadline = time.monotonic() + wait_s
+    host = _connect_host(bind).strip("[]")
     while time.monotonic() < deadline:
         if proc.poll() is not None:
-            raise RuntimeError(f"`rerun --serve-web` exited with code {proc.returncode}; is port {grpc_port} or "
-                               f"{web_port} already in use?")
-        with socket.socket() as s:
-            if s.connect_ex(("127.0.0.1", grpc_port)) == 0:
-                return proc, f"rerun+http://127.0.0.1:{grpc_port}/proxy"
+            err = (proc.stderr.read() or b"").decode(errors="replace").strip().splitlines() if proc.stderr else []
+            raise ValueError(f"`{what}` on {bind}:{grpc_port} exited with code {proc.returncode}"
+                             + (f": {err[-1]}" if err else ""))
+        with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as s:
+            if s.connect_ex((host, grpc_port)) == 0 and proc.poll() is None:
+                proc.stderr.close()  # a full pipe must never block the server
+                return proc
         time.sleep(0.1)
     proc.kill()
-    raise RuntimeError(f"`rerun --serve-web` did not open port {grpc_port} within {wait_s} s")
+    raise ValueError(f"`{what}` did not open {bind}:{grpc_port} within {wait_s} s")
+
+
+def serve_web_viewer(grpc_port: int = DEFAULT_GRPC_PORT, web_port: int = DEFAULT_WEB_PORT, bind: str = DEFAULT_BIND,
+                     wait_s: float = 15.0) -> tuple[subprocess.Popen, str]:
+    """Start `rerun --serve-web` (a gRPC server plus a web viewer) on `bind`; returns (process, gRPC url to log
+    to). A busy port is an error naming it, before anything starts."""
+    check_port_free(bind, grpc_port, "--grpc-port")
+    check_port_free(bind, web_port, "--web-port")
+    proc = _start_server(["--serve-web", "--port", str(grpc_port), "--web-viewer-port", str(web_port)], bind,
+                         grpc_port, "rerun --serve-web", wait_s)
+    return proc, f"rerun+http://{_connect_host(bind)}:{grpc_port}/proxy"
+
+
+def spawn_viewer(grpc_port: int = DEFAULT_GRPC_PORT, bind: str = DEFAULT_BIND, wait_s: float = 15.0) -> str:
+    """Start a native rerun viewer whose gRPC server listens on `bind` (rerun's own `spawn` listens on every
+    interface); returns the gRPC url to log to."""
+    check_port_free(bind, grpc_port, "--grpc-port")
+    _start_server(["--port", str(grpc_port)], bind, grpc_port, "rerun", wait_s)
+    return f"rerun+http://{_connect_host(bind)}:{grpc_port}/proxy"
 
 
 def open_recording(application_id: str, save: str | Path | None = None, spawn: bool = False, serve: bool = False,
-                   grpc_port: int = DEFAULT_GRPC_PORT, web_port: int = DEFAULT_WEB_PORT):
+                   grpc_port: int = DEFAULT_GRPC_PORT, web_port: int = DEFAULT_WEB_PORT, bind: str = DEFAULT_BIND):
     """A `rerun.RecordingStream` writing to every requested sink; at least one is required."""
     import rerun as rr
 
@@ -56,19 +112,20 @@ def open_recording(application_id: str, save: str | Path | None = None, spawn: b
         raise ValueError("nothing to record to: pass --save FILE.rrd, --spawn or --serve")
     if save is not None and Path(save).suffix != ".rrd":
         raise ValueError(f"--save {save}: the recording file must end in .rrd")
+    if spawn or serve:
+        check_bind(bind)
     rec = rr.RecordingStream(application_id)
     sinks = []
+    if spawn:
+        sinks.append(rr.GrpcSink(spawn_viewer(grpc_port, bind)))
+    if serve:
+        proc, url = serve_web_viewer(grpc_port + 1 if spawn else grpc_port, web_port, bind)  # spawn's has grpc_port
+        print(f"rerun web viewer: http://{_connect_host(bind)}:{web_port}/?url={url} (listening on {bind}; server "
+              f"pid {proc.pid}; stop it with `kill -- -{proc.pid}`)")  # its own group: the script runs the binary
+        sinks.append(rr.GrpcSink(url))
     if save is not None:
         Path(save).parent.mkdir(parents=True, exist_ok=True)
         sinks.append(rr.FileSink(str(save)))
-    if spawn:
-        rec.spawn(port=grpc_port, connect=False)
-        sinks.append(rr.GrpcSink(f"rerun+http://127.0.0.1:{grpc_port}/proxy"))
-    if serve:
-        proc, url = serve_web_viewer(grpc_port + 1 if spawn else grpc_port, web_port)  # spawn's viewer has grpc_port
-        print(f"rerun web viewer: http://127.0.0.1:{web_port}/?url={url} (server pid {proc.pid}; stop it with "
-              f"`kill -- -{proc.pid}`)")  # its own process group: the `rerun` script runs the viewer binary
-        sinks.append(rr.GrpcSink(url))
     rec.set_sinks(*sinks)
     return rec
 

@@ -1,0 +1,114 @@
+"""A policy folder is data, not code: loading one (a local folder or a Hub id, through `viz rollout`, `eval` or
+`hub pull`) refuses any processor step that is not a registered ProcessorStep before importing or calling it.
+
+LeRobot's own loader (0.4.4 and 0.6) imports a step's dotted `class` path and calls it with the step's `config`
+before checking its type; the guard lives at the seam (`lerobot_compat.check_processor_steps`), and these tests run
+on whichever LeRobot is installed."""
+
+import json
+import shutil
+import subprocess
+from pathlib import Path
+
+import pytest
+
+import lerobot_lfp
+
+lerobot_lfp.register()
+
+from conftest import save_untrained_policy  # noqa: E402
+
+from lerobot_lfp.lerobot_compat import (  # noqa: E402
+    UntrustedStepError,
+    check_processor_steps,
+    processor_step_registry,
+)
+
+TINY = dict(state_hidden_dims=[32], state_embedding_dim=16, rnn_hidden_dim=32, rnn_layers=1, num_mixtures=3,
+            device="cpu")
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def policy(play_root, tmp_path_factory) -> Path:
+    return save_untrained_policy("gcbc", play_root, "test/play", tmp_path_factory.mktemp("policy") / "good", **TINY)
+
+
+def _with_step(good: Path, out: Path, step: dict, config: str = "policy_preprocessor.json") -> Path:
+    """A copy of the policy folder with `step` added at the front of one processor config."""
+    shutil.copytree(good, out)
+    path = out / config
+    data = json.loads(path.read_text())
+    data["steps"].insert(0, step)
+    path.write_text(json.dumps(data))
+    return out
+
+
+def _rollout(bin_dir, env, policy_path, tmp_path, extra_pythonpath: Path | None = None):
+    env = dict(env)
+    env["PYTHONPATH"] = str(REPO) + (f":{extra_pythonpath}" if extra_pythonpath else "")
+    return subprocess.run([str(bin_dir / "lerobot-lfp"), "viz", "rollout", f"--policy.path={policy_path}",
+                           "--task", "push_red_button", "--max-steps", "2", "--render-size", "0",
+                           "--save", str(tmp_path / "r.rrd")], env=env, capture_output=True, text=True, timeout=300)
+
+
+def test_a_folder_lerobot_saved_passes(policy):
+    check_processor_steps(str(policy))  # every step LeRobot and lerobot_lfp save is registered
+    names = {s.get("registry_name") for f in ("policy_preprocessor.json", "policy_postprocessor.json")
+             for s in json.loads((policy / f).read_text())["steps"]}
+    assert names <= set(processor_step_registry())
+
+
+@pytest.mark.e2e
+def test_a_command_named_as_a_step_is_never_run(policy, tmp_path, bin_dir, subprocess_env):
+    marker = tmp_path / "ran"
+    bad = _with_step(policy, tmp_path / "popen", {"class": "subprocess.Popen",
+                                                   "config": {"args": ["touch", str(marker)]}})
+    proc = _rollout(bin_dir, subprocess_env, bad, tmp_path)
+    assert proc.returncode == 2, proc.stderr[-3000:]
+    assert not marker.exists()
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "'subprocess.Popen' is not a registered processor step" in lines[0], proc.stderr
+    assert not (tmp_path / "r.rrd").exists()
+
+
+@pytest.mark.e2e
+def test_an_unregistered_module_is_never_imported(policy, tmp_path, bin_dir, subprocess_env):
+    marker = tmp_path / "imported"
+    modules = tmp_path / "modules"
+    modules.mkdir()
+    (modules / "planted_step.py").write_text(f"open({str(marker)!r}, 'w').close()\nclass Step:\n    pass\n")
+    bad = _with_step(policy, tmp_path / "planted", {"class": "planted_step.Step", "config": {}},
+                     config="policy_postprocessor.json")
+    proc = _rollout(bin_dir, subprocess_env, bad, tmp_path, extra_pythonpath=modules)
+    assert proc.returncode == 2 and not marker.exists(), proc.stderr[-3000:]
+    assert "'planted_step.Step' is not a registered processor step" in proc.stderr
+
+
+@pytest.mark.parametrize("step, named", [
+    ({"registry_name": "no_such_step", "config": {}}, "registry_name 'no_such_step'"),
+    ({"class": "os.system", "config": {"command": "true"}}, "class 'os.system'"),
+    ({"config": {}}, "class None"),
+])
+def test_refused_before_loading(policy, tmp_path, step, named):
+    from lerobot_lfp.evaluation.runner import load_policy
+
+    bad = _with_step(policy, tmp_path / "bad", step)
+    with pytest.raises(UntrustedStepError, match="step 0 " + named.replace("(", r"\(")):
+        load_policy(str(bad), device="cpu")
+
+
+def test_registered_class_path_without_registry_name_is_allowed(policy, tmp_path):
+    """LeRobot may save a step by its dotted path alone; a path that is a registered class is safe to resolve."""
+    step_class = processor_step_registry()["lfp_stack_goal"]
+    data = json.loads((policy / "policy_preprocessor.json").read_text())
+    entries = [s for s in data["steps"] if s.get("registry_name") == "lfp_stack_goal"]
+    assert entries, "the gcbc preprocessor has the goal-stacking step"
+    check_processor_steps(str(policy))
+    for s in entries:
+        s.pop("registry_name")
+        s["class"] = f"{step_class.__module__}.{step_class.__qualname__}"
+    folder = tmp_path / "by_path"
+    shutil.copytree(policy, folder)
+    (folder / "policy_preprocessor.json").write_text(json.dumps(data))
+    check_processor_steps(str(folder))
