@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 from lerobot_lfp.envs.playground_env import CAMERAS
+from lerobot_lfp.errors import UserError
 
 
 def _camera_args(p: argparse.ArgumentParser) -> None:
@@ -168,7 +169,9 @@ def _hub_parsers(sub) -> None:
                       help="policies: the training data, if the folder has no train_config.json")
     pull = ops.add_parser("pull", help="download a dataset or policy repo into a folder")
     pull.add_argument("repo_id", help="USER/NAME")
-    pull.add_argument("--root", type=Path, required=True)
+    pull.add_argument("--root", type=Path, required=True, help="an empty folder (or one that does not exist yet)")
+    pull.add_argument("--replace", action="store_true",
+                      help="--root holds something: download beside it, then replace it whole with the download")
 
 
 def _hub(args: argparse.Namespace) -> None:
@@ -178,7 +181,7 @@ def _hub(args: argparse.Namespace) -> None:
         done = hub.push(args.dir, args.repo_id, private=args.private, eval_info=args.eval_info,
                         dataset_repo_id=args.dataset_repo_id)
     else:
-        done = hub.pull(args.repo_id, args.root)
+        done = hub.pull(args.repo_id, args.root, replace=args.replace)
     print(done)
 
 
@@ -225,9 +228,21 @@ def _collect(args: argparse.Namespace) -> dict:
                             "demos": "Expert demonstrations of the 18 playground tasks.",
                             "random": "Random exploration of the lerobot_lfp desk."}[args.kind]}
     summary = c.collect(specs, args.root, args.repo_id, resume=args.resume, workers=args.workers, card=card,
-                        progress=not args.no_progress)
+                        progress=not args.no_progress, identity=_collection_identity(args))
     print(f"wrote {summary['episodes']} episodes, {summary['frames']} frames to {args.root}")
     return summary
+
+
+def _collection_identity(args: argparse.Namespace) -> dict:
+    """The options that decide the episodes (`collection_identity`): a `--resume` must repeat them."""
+    from lerobot_lfp.data.collection_identity import collection_identity
+
+    if args.kind == "demos":
+        return collection_identity("demos", args.seed, tasks=parse_tasks(args.tasks), per_task=args.per_task)
+    options = {"episode_minutes": args.episode_minutes}
+    if args.kind == "play":
+        options.update(noise=args.noise, noise_moving=args.noise_moving, noise_clear=args.noise_clear)
+    return collection_identity(args.kind, args.seed, **options)
 
 
 def _render(args: argparse.Namespace) -> None:
@@ -236,6 +251,18 @@ def _render(args: argparse.Namespace) -> None:
     paths = render_desk_and_rollouts(args.out, parse_tasks(args.tasks), args.size, args.seed)
     for p in paths:
         print(f"wrote {p}")
+
+
+# Bad input and states on disk the user has to change: one line on stderr, exit 2. The project's own errors are
+# UserError; ValueError and the file errors are what argument checks and LeRobot's loaders raise for bad values.
+USER_ERRORS = (UserError, ValueError, FileExistsError, FileNotFoundError, NotADirectoryError, IsADirectoryError,
+               PermissionError)
+
+
+def one_line(e: BaseException) -> str:
+    """The error's message on one line (a multi-line message, e.g. draccus's, is joined)."""
+    text = " ".join(line.strip() for line in str(e).strip().splitlines() if line.strip())
+    return text or type(e).__name__
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -250,8 +277,8 @@ def main(argv: list[str] | None = None) -> int:
 
         try:
             return eval_main(argv[1:])
-        except (ValueError, FileNotFoundError) as e:
-            print(f"lerobot-lfp eval: error: {e}", file=sys.stderr)
+        except USER_ERRORS as e:
+            print(f"lerobot-lfp eval: error: {one_line(e)}", file=sys.stderr)
             return 2
     args = build_parser().parse_args(argv)
     try:
@@ -281,8 +308,8 @@ def main(argv: list[str] | None = None) -> int:
             from lerobot_lfp.policies.mpc.plan_prior import run as mpc_prior
 
             return mpc_prior(args)
-    except (ValueError, FileExistsError, FileNotFoundError) as e:
-        print(f"lerobot-lfp: error: {e}", file=sys.stderr)
+    except USER_ERRORS as e:
+        print(f"lerobot-lfp: error: {one_line(e)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("lerobot-lfp: interrupted; every completed episode is on disk (rerun with --resume)", file=sys.stderr)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import faulthandler
 import math
 import multiprocessing as mp
+import os
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
@@ -19,6 +20,8 @@ import numpy as np
 
 from lerobot_lfp.envs.controller import ACTION_DIM, ACTION_NAMES, CONTROL_HZ
 from lerobot_lfp.envs.scene import STATE_DIM, STATE_NAMES
+from lerobot_lfp.errors import UserError
+from lerobot_lfp.process_lifetime import die_with_parent
 
 FPS = CONTROL_HZ
 PLAY_TASK = "play"
@@ -214,14 +217,10 @@ def play_specs(
     minutes: float, seed: int, episode_minutes: float, cameras: tuple[str, ...], image_size: int, kind: str = "play",
     noise: float = 0.0, noise_moving: float | None = None, noise_clear: float | None = None,
 ) -> list[EpisodeSpec]:
-    if minutes <= 0:
-        raise ValueError(f"--minutes must be > 0, got {minutes}")
-    if noise < 0 or (noise > 0 and kind != "play"):
-        raise ValueError(f"--noise must be >= 0 and is for play only; got {noise} for {kind!r}")
-    if episode_minutes <= 0:
-        raise ValueError(f"--episode-minutes must be > 0, got {episode_minutes}")
-    total = int(round(minutes * 60 * FPS))
-    per = int(round(episode_minutes * 60 * FPS))
+    total = _frames_of("--minutes", minutes)
+    per = _frames_of("--episode-minutes", episode_minutes)
+    if not math.isfinite(noise) or noise < 0 or (noise > 0 and kind != "play"):
+        raise ValueError(f"--noise must be a finite number >= 0 and is for play only; got {noise} for {kind!r}")
     n = math.ceil(total / per)
     return [
         EpisodeSpec(
@@ -230,6 +229,17 @@ def play_specs(
         )
         for i in range(n)
     ]
+
+
+def _frames_of(flag: str, minutes: float) -> int:
+    """`minutes` as a whole number of frames at FPS, at least one; inf, nan and lengths under one frame are
+    refused naming the flag (they would make no episode, or never end)."""
+    if not math.isfinite(minutes) or minutes <= 0:
+        raise ValueError(f"{flag} must be a finite number > 0, got {minutes}")
+    frames = int(round(minutes * 60 * FPS))
+    if frames < 1:
+        raise ValueError(f"{flag} {minutes} is shorter than one frame (1/{FPS} s = {1 / (60 * FPS):.2g} minutes)")
+    return frames
 
 
 def demo_specs(
@@ -278,49 +288,80 @@ def collect(
     workers: int = 2,
     card: dict | None = None,
     progress: bool = True,
+    identity: dict | None = None,
 ) -> dict:
-    """Generate `specs` (skipping those already on disk when resuming) and write them to `root`."""
-    from tqdm import tqdm
+    """Generate `specs` (skipping those already on disk when resuming) and write them to `root`.
 
+    `identity`: what makes the episodes (kind, seed, episode length: `collection_identity`); a resumed dataset must
+    have been collected with the same, else the new episodes would silently differ from the old."""
     from lerobot_lfp.data.cards import write_dataset_card
+    from lerobot_lfp.data.collection_identity import claim_identity, release_identity
     from lerobot_lfp.data.episode_writer import EpisodeWriter
 
-    cameras = specs[0].cameras if specs else ()
-    image_size = specs[0].image_size if specs else 128
+    if not specs:
+        raise ValueError("nothing to collect: the collection has no episodes")
+    cameras = specs[0].cameras
+    image_size = specs[0].image_size
     features = dataset_features(cameras, image_size)
     with EpisodeWriter(root, repo_id, FPS, features, use_videos=bool(cameras), resume=resume) as writer:
-        done = writer.num_episodes
-        todo = [s for s in specs if s.index >= done] if resume else specs
-        if resume and done > len(specs):
-            raise ValueError(f"{root} already holds {done} episodes, more than the {len(specs)} this collection makes")
-        demos = bool(todo) and todo[0].kind == "demo"  # a demo's length is unknown until the expert succeeds
-        bar = tqdm(
-            total=len(todo) if demos else sum(s.frames for s in todo),
-            unit="demo" if demos else "frame",
-            disable=not progress,
-            smoothing=0.1,
-            dynamic_ncols=True,
-        )
-        # An executor, not multiprocessing.Pool: a worker that dies (killed, or crashed in the renderer) breaks the
-        # executor and the collection stops with an error, where Pool.imap waited for its lost episode forever.
-        # faulthandler: a worker that crashes prints its Python stack first.
-        ctx = mp.get_context("spawn" if cameras else "fork")
-        pool = ProcessPoolExecutor(workers, mp_context=ctx, initializer=faulthandler.enable) if workers > 1 else None
+        if identity is not None:  # under the writer's lock: another collection cannot claim the root meanwhile
+            claim_identity(root, identity, writer.num_episodes)
         try:
-            results = pool.map(_run_spec, todo) if pool else map(_run_spec, todo)
-            for spec, frames, task in results:
-                writer.write_episode(frames, task)
-                bar.update(1 if demos else spec.frames)
-        except BrokenProcessPool as e:
-            raise RuntimeError(
-                f"a collection worker died (killed, e.g. out of memory, or crashed: a crash's stack is printed above) "
-                f"with {writer.num_episodes} of {len(specs)} episodes written to {root}; every written episode is "
-                f"kept: rerun with --resume to go on from there") from e
+            summary = _write_all(writer, specs, root, resume, workers, progress)
         finally:
-            bar.close()
-            if pool is not None:
-                pool.shutdown(wait=True, cancel_futures=True)
-        summary = {"episodes": writer.num_episodes, "frames": writer.num_frames}
-    if card is not None:
-        write_dataset_card(root, repo_id, {**card, **summary, "cameras": list(cameras), "image_size": image_size})
+            if identity is not None and writer.num_episodes == 0:
+                release_identity(root)  # a dataset that got no episode is removed whole by the writer
+        if card is not None and writer.num_episodes:  # under the lock too: the last writer's card is its data's
+            write_dataset_card(root, repo_id, {**card, **summary, "cameras": list(cameras), "image_size": image_size})
     return summary
+
+
+def _write_all(writer, specs: list[EpisodeSpec], root, resume: bool, workers: int, progress: bool) -> dict:
+    """Generate the specs not on disk yet (in worker processes when `workers` > 1) and write them in order."""
+    from tqdm import tqdm
+
+    cameras = specs[0].cameras
+    done = writer.num_episodes
+    todo = [s for s in specs if s.index >= done] if resume else specs
+    if resume and done > len(specs):
+        raise ValueError(f"{root} already holds {done} episodes, more than the {len(specs)} this collection makes")
+    demos = bool(todo) and todo[0].kind == "demo"  # a demo's length is unknown until the expert succeeds
+    bar = tqdm(
+        total=len(todo) if demos else sum(s.frames for s in todo),
+        unit="demo" if demos else "frame",
+        disable=not progress,
+        smoothing=0.1,
+        dynamic_ncols=True,
+    )
+    # An executor, not multiprocessing.Pool: a worker that dies (killed, or crashed in the renderer) breaks the
+    # executor and the collection stops with an error, where Pool.imap waited for its lost episode forever.
+    # faulthandler: a worker that crashes prints its Python stack first.
+    ctx = mp.get_context("spawn" if cameras else "fork")
+    pool = (ProcessPoolExecutor(workers, mp_context=ctx, initializer=_worker_start, initargs=(os.getpid(),))
+            if workers > 1 else None)
+    try:
+        results = pool.map(_run_spec, todo) if pool else map(_run_spec, todo)
+        for spec, frames, task in results:
+            writer.write_episode(frames, task)
+            bar.update(1 if demos else spec.frames)
+    except BrokenProcessPool as e:
+        raise CollectionStopped(
+            f"a collection worker died (killed, e.g. out of memory, or crashed: a crash's stack is printed above) "
+            f"with {writer.num_episodes} of {len(specs)} episodes written to {root}; every written episode is "
+            f"kept: rerun with --resume to go on from there") from e
+    finally:
+        bar.close()
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
+    return {"episodes": writer.num_episodes, "frames": writer.num_frames}
+
+
+class CollectionStopped(UserError, RuntimeError):
+    """A worker died; every episode written so far is kept and `--resume` goes on from there."""
+
+
+def _worker_start(parent: int) -> None:
+    """A pool worker's first act: end when the collection's process dies (even by SIGKILL, when nothing in it runs
+    to stop the pool), and print the Python stack if it crashes."""
+    die_with_parent(parent)
+    faulthandler.enable()

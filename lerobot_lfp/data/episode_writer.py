@@ -65,6 +65,7 @@ from lerobot_lfp.data.dataset_files import (
     read_info,
 )
 from lerobot_lfp.data.dataset_repair import repair_dataset
+from lerobot_lfp.errors import UserError
 from lerobot_lfp.lerobot_compat import (
     committed_episode_rows,
     drop_unsaved_episode_metadata,
@@ -82,6 +83,14 @@ STAGING_DIRNAME = ".lfp_staging"
 _LOCK_NAME = ".writer.lock"
 _INIT_DIRNAME = "init"
 _VISUAL = ("image", "video")
+
+
+class DatasetBusyError(UserError, RuntimeError):
+    """Another writer holds the dataset root's lock."""
+
+
+class NotADatasetError(UserError, FileExistsError):
+    """`resume=True` on a folder that is not a dataset this writer can continue; nothing in it was touched."""
 
 
 class EpisodeWriter:
@@ -273,14 +282,16 @@ class EpisodeWriter:
         info = read_info(self.root)
         if info is None:
             if _has_payload(self.root):
-                raise RuntimeError(
+                raise NotADatasetError(
                     f"{self.root} holds dataset files but meta/info.json is missing or unreadable; "
                     "it cannot be resumed."
                 )
-            unknown = sorted(p.name for p in self.root.iterdir() if p.name not in {STAGING_DIRNAME, "meta", "images"})
-            if unknown:
-                raise FileExistsError(
-                    f"{self.root} exists but is not a LeRobot dataset (found {unknown}); choose another root."
+            found = _files_not_ours(self.root)
+            if found:  # a folder the user made: nothing in it is deleted or rewritten
+                shown = ", ".join(found[:5]) + (f" and {len(found) - 5} more" if len(found) > 5 else "")
+                raise NotADatasetError(
+                    f"{self.root} exists but is not a LeRobot dataset (no meta/info.json; it holds {shown}); "
+                    "--resume continues a dataset, choose another root."
                 )
             self._acquire_lock()
             self._repair_empty()
@@ -481,9 +492,12 @@ class EpisodeWriter:
             return
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError as err:
+        except OSError:
             os.close(fd)
-            raise RuntimeError(f"Another process is writing to the dataset at {self.root}.") from err
+            raise DatasetBusyError(
+                f"Another process is writing to the dataset at {self.root} (it holds {self._staging / _LOCK_NAME}); "
+                "wait for it to finish or choose another root."
+            ) from None
         self._lock_fd = fd
 
     def _release_lock(self) -> None:
@@ -528,6 +542,13 @@ def _jsonable(value: Any) -> Any:
 
 def _is_vacant(root: Path) -> bool:
     return not root.exists() or (root.is_dir() and not any(root.iterdir()))
+
+
+def _files_not_ours(root: Path) -> list[str]:
+    """Files under `root` that a writer killed while creating the dataset cannot have left: all but the staging dir
+    (with its lock) and empty folders, as paths relative to `root`."""
+    return sorted(str(p.relative_to(root)) for p in root.rglob("*")
+                  if not p.is_dir() and STAGING_DIRNAME not in p.relative_to(root).parts)
 
 
 def _has_payload(root: Path) -> bool:

@@ -1,10 +1,14 @@
 """Push a local dataset or policy folder to the Hub and pull one back, with clear errors and safe reruns.
 
-Datasets: one commit of the root (videos included, LeRobot's `images/` scratch left out) with the card from
-`datasets_cards/` that `lerobot-lfp collect` wrote as `README.md`, then LeRobot's version tag (`v3.0`), which
-`LeRobotDataset(repo_id)` and `lerobot-train --dataset.repo_id` need. Policies: one commit of the
-`pretrained_model` folder (config, weights, processors, train config) plus a model card (`model_card`), which is
-what `lerobot-eval --policy.path=USER/NAME` loads.
+Datasets: one commit of the dataset's own files (`upload_files`: metadata, data, videos and the card from
+`datasets_cards/` that `lerobot-lfp collect` wrote as `README.md`; nothing else in the root), then LeRobot's version
+tag (`v3.0`), which `LeRobotDataset(repo_id)` and `lerobot-train --dataset.repo_id` need. Policies: one commit of
+the `pretrained_model` folder's own files (config, weights, processors, train config without local paths) plus a
+model card (`model_card`), which is what `lerobot-eval --policy.path=USER/NAME` loads.
+
+A pull goes into an empty (or missing) folder only, or into the folder of an unfinished pull of the same repo; a
+folder that holds anything else is refused, and `replace=True` downloads beside it and swaps the finished download
+in whole, so nothing of the old folder is overwritten file by file or left behind.
 
 Reruns complete an interrupted transfer: an upload commits nothing until its last request, LFS objects that
 already reached the Hub are not sent again, and an unchanged commit is skipped before the tag is (re)made; a
@@ -13,6 +17,10 @@ download keeps finished files (checked against the Hub's ETag) and resumes a par
 
 from __future__ import annotations
 
+import glob
+import json
+import os
+import shutil
 from pathlib import Path
 
 from lerobot_lfp.hub.errors import HubError
@@ -24,9 +32,9 @@ from lerobot_lfp.hub.local_folder import (
     codebase_version,
     folder_kind,
 )
+from lerobot_lfp.hub.upload_files import dataset_upload_paths, policy_upload_files
 
-POLICY_PATTERNS = ("*.json", "*.safetensors", "*.yaml", "*.md")
-DATASET_IGNORE = ("images/**", ".lfp_staging/**", ".lfp_cache/**", ".cache/**")  # .lfp_cache: caches of older versions
+PULL_MARKER = ".cache/lerobot_lfp_pull.json"  # in a folder a pull is downloading into: which repo
 
 
 def check_repo_id(repo_id: str) -> str:
@@ -110,7 +118,7 @@ def _push_dataset(root: Path, repo_id: str, private: bool) -> str:
     _hub_call("create dataset repo", repo_id, api.create_repo, repo_id, repo_type="dataset", private=private,
               exist_ok=True)
     commit = _hub_call("upload dataset", repo_id, api.upload_folder, repo_id=repo_id, repo_type="dataset",
-                       folder_path=str(root), ignore_patterns=list(DATASET_IGNORE),
+                       folder_path=str(root), allow_patterns=[glob.escape(p) for p in dataset_upload_paths(root, info)],
                        commit_message=f"Upload LeRobotDataset {info['codebase_version']} with lerobot_lfp")
     tag = codebase_version()
     try:
@@ -133,9 +141,9 @@ def _push_policy(folder: Path, repo_id: str, private: bool, eval_info: Path | No
         eval_info = folder / "eval_info.json"
     card = policy_model_card(folder, eval_info, dataset_repo_id)
     _check_online(write=True)
-    files = sorted({p for pattern in POLICY_PATTERNS for p in folder.glob(pattern) if p.is_file()})
-    operations = [CommitOperationAdd(path_in_repo=p.name, path_or_fileobj=str(p)) for p in files
-                  if p.name != "README.md"]
+    files = policy_upload_files(folder)
+    operations = [CommitOperationAdd(path_in_repo=name, path_or_fileobj=what if isinstance(what, bytes) else str(what))
+                  for name, what in sorted(files.items())]
     operations.append(CommitOperationAdd(path_in_repo="README.md", path_or_fileobj=card.encode()))
     api = HfApi()
     _hub_call("create model repo", repo_id, api.create_repo, repo_id, repo_type="model", private=private,
@@ -167,13 +175,15 @@ def remote_kind(repo_id: str) -> str:
                    "cannot read it)")
 
 
-def pull(repo_id: str, root: str | Path) -> str:
-    """Download dataset or policy `repo_id` into `root`; rerunning completes an interrupted pull."""
+def pull(repo_id: str, root: str | Path, replace: bool = False) -> str:
+    """Download dataset or policy `repo_id` into `root`; rerunning completes an interrupted pull. A `root` that holds
+    anything but an unfinished pull of `repo_id` is refused, unless `replace`: then it is replaced whole."""
     from huggingface_hub import HfApi, snapshot_download
 
     repo_id, root = check_repo_id(repo_id), Path(root)
     _check_online(write=False)
     kind = remote_kind(repo_id)
+    target = pull_target(repo_id, root, replace)
     if kind == DATASET:
         tag = codebase_version()
         refs = _hub_call("list tags of", repo_id, HfApi().list_repo_refs, repo_id, repo_type="dataset")
@@ -181,11 +191,64 @@ def pull(repo_id: str, root: str | Path) -> str:
         if tag not in tags:
             raise HubError(f"dataset {repo_id} has no {tag} tag (tags: {tags or 'none'}): it is not a LeRobotDataset "
                            f"{tag}, which this LeRobot reads; push it with `lerobot-lfp hub push`")
+        _claim(target, repo_id)
         _hub_call("download dataset", repo_id, snapshot_download, repo_id, repo_type="dataset", revision=tag,
-                  local_dir=str(root))
-        info = check_dataset_folder(root)
+                  local_dir=str(target))
+        info = check_dataset_folder(target)
+        _finish(target, root)
         return f"pulled dataset {repo_id}@{tag} ({info['total_episodes']} episodes, {info['total_frames']} " \
-               f"frames) into {root}"
-    _hub_call("download policy", repo_id, snapshot_download, repo_id, repo_type="model", local_dir=str(root))
-    config = check_policy_folder(root)
-    return f"pulled {config['type']} policy {repo_id} into {root}"
+               f"frames) into {root}" + (" (replacing what it held)" if target != root else "")
+    _claim(target, repo_id)
+    _hub_call("download policy", repo_id, snapshot_download, repo_id, repo_type="model", local_dir=str(target))
+    config = check_policy_folder(target)
+    _finish(target, root)
+    return f"pulled {config['type']} policy {repo_id} into {root}" + (" (replacing what it held)" if target != root
+                                                                        else "")
+
+
+def _pulling(folder: Path) -> str | None:
+    """The repo an unfinished pull into `folder` is downloading, if any."""
+    try:
+        return json.loads((folder / PULL_MARKER).read_text()).get("repo_id")
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def _shown(folder: Path) -> str:
+    names = sorted(p.name for p in folder.iterdir())
+    return ", ".join(names[:5]) + (f" and {len(names) - 5} more" if len(names) > 5 else "")
+
+
+def pull_target(repo_id: str, root: Path, replace: bool) -> Path:
+    """Where the download goes: `root` when it is missing, empty or an unfinished pull of `repo_id`; with `replace`,
+    a hidden folder beside it (swapped in by `_finish`); anything else is refused before a byte is written."""
+    if root.exists() and not root.is_dir():
+        raise HubError(f"--root {root} is a file, expected a folder to download into")
+    if not root.exists() or not any(root.iterdir()) or _pulling(root) == repo_id:
+        return root
+    if not replace:
+        raise HubError(f"--root {root} is not empty (it holds {_shown(root)}); a pull never writes into a folder "
+                       "with other files: choose an empty folder, or pass --replace to replace it whole")
+    side = root.parent / f".{root.name}.lfp-pull"
+    if side.exists() and _pulling(side) != repo_id:
+        raise HubError(f"{side} is in the way of --replace (it is not an unfinished pull of {repo_id}); remove it")
+    return side
+
+
+def _claim(target: Path, repo_id: str) -> None:
+    (target / PULL_MARKER).parent.mkdir(parents=True, exist_ok=True)
+    (target / PULL_MARKER).write_text(json.dumps({"repo_id": repo_id}) + "\n")
+
+
+def _finish(target: Path, root: Path) -> None:
+    """The pull is complete: drop its marker; a replacing pull swaps its folder in for `root` (the old folder is
+    set aside first and removed only once the new one is in place)."""
+    (target / PULL_MARKER).unlink(missing_ok=True)
+    if target == root:
+        return
+    old = root.parent / f".{root.name}.lfp-old"
+    if old.exists():
+        shutil.rmtree(old)
+    os.replace(root, old)
+    os.replace(target, root)
+    shutil.rmtree(old, ignore_errors=True)
