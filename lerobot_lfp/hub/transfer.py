@@ -113,12 +113,13 @@ def _push_dataset(root: Path, repo_id: str, private: bool) -> str:
     if not (root / "README.md").is_file():
         raise HubError(f"{root} has no README.md dataset card; `lerobot-lfp collect` writes one from "
                        "datasets_cards/ (or render it with lerobot_lfp.data.cards.write_dataset_card)")
+    paths = dataset_upload_paths(root, info)
     _check_online(write=True)
     api = HfApi()
     _hub_call("create dataset repo", repo_id, api.create_repo, repo_id, repo_type="dataset", private=private,
               exist_ok=True)
     commit = _hub_call("upload dataset", repo_id, api.upload_folder, repo_id=repo_id, repo_type="dataset",
-                       folder_path=str(root), allow_patterns=[glob.escape(p) for p in dataset_upload_paths(root, info)],
+                       folder_path=str(root), allow_patterns=[glob.escape(p) for p in paths],
                        commit_message=f"Upload LeRobotDataset {info['codebase_version']} with lerobot_lfp")
     tag = codebase_version()
     try:
@@ -137,11 +138,11 @@ def _push_policy(folder: Path, repo_id: str, private: bool, eval_info: Path | No
     from lerobot_lfp.hub.model_card import policy_model_card
 
     config = check_policy_folder(folder)
+    files = policy_upload_files(folder)  # before the card loads the policy: a refused folder is never loaded
     if eval_info is None and (folder / "eval_info.json").is_file():
         eval_info = folder / "eval_info.json"
     card = policy_model_card(folder, eval_info, dataset_repo_id)
     _check_online(write=True)
-    files = policy_upload_files(folder)
     operations = [CommitOperationAdd(path_in_repo=name, path_or_fileobj=what if isinstance(what, bytes) else str(what))
                   for name, what in sorted(files.items())]
     operations.append(CommitOperationAdd(path_in_repo="README.md", path_or_fileobj=card.encode()))
