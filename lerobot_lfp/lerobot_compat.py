@@ -210,7 +210,10 @@ def processor_step_registry() -> dict[str, type]:
 
 def check_processor_config(config: dict, source: str) -> None:
     """Refuse any step of one pipeline config that LeRobot would import or call without it being a registered
-    step: a `registry_name` must be registered; a `class` alone must be the dotted path of a registered class."""
+    step: a `registry_name` must be registered; a `class` alone must be the dotted path of a registered class; a
+    `state_file` must be a file name (LeRobot joins it to the folder, so `../x` would read outside it)."""
+    from pathlib import PurePosixPath
+
     registry = processor_step_registry()
     by_path = {f"{c.__module__}.{c.__qualname__}": name for name, c in registry.items()}
     steps = config.get("steps") if isinstance(config, dict) else None
@@ -220,7 +223,12 @@ def check_processor_config(config: dict, source: str) -> None:
     for i, step in enumerate(steps):
         if not isinstance(step, dict):
             raise UntrustedStepError(f"{source}: step {i} is a {type(step).__name__}, expected an object")
-        name, path = step.get("registry_name"), step.get("class")
+        name, path, state = step.get("registry_name"), step.get("class"), step.get("state_file")
+        if state is not None and (not isinstance(state, str) or PurePosixPath(state).name != state
+                                  or "\\" in state or not state.endswith(".safetensors")):
+            raise UntrustedStepError(f"{source}: step {i} state_file {state!r} is not a .safetensors file name in "
+                                     "the policy folder; refused before loading (a state file is read from the "
+                                     "folder itself, never from another path)")
         if name is not None:
             if not isinstance(name, str) or name not in registry:
                 raise UntrustedStepError(f"{source}: step {i} registry_name {name!r} is not a registered processor "

@@ -59,7 +59,6 @@ def test_a_folder_lerobot_saved_passes(policy):
     assert names <= set(processor_step_registry())
 
 
-@pytest.mark.e2e
 def test_a_command_named_as_a_step_is_never_run(policy, tmp_path, bin_dir, subprocess_env):
     marker = tmp_path / "ran"
     bad = _with_step(policy, tmp_path / "popen", {"class": "subprocess.Popen",
@@ -72,7 +71,6 @@ def test_a_command_named_as_a_step_is_never_run(policy, tmp_path, bin_dir, subpr
     assert not (tmp_path / "r.rrd").exists()
 
 
-@pytest.mark.e2e
 def test_an_unregistered_module_is_never_imported(policy, tmp_path, bin_dir, subprocess_env):
     marker = tmp_path / "imported"
     modules = tmp_path / "modules"
@@ -112,3 +110,54 @@ def test_registered_class_path_without_registry_name_is_allowed(policy, tmp_path
     shutil.copytree(policy, folder)
     (folder / "policy_preprocessor.json").write_text(json.dumps(data))
     check_processor_steps(str(folder))
+
+
+def _edited_config(good: Path, out: Path, edit) -> Path:
+    shutil.copytree(good, out)
+    config = json.loads((out / "config.json").read_text())
+    edit(config)
+    (out / "config.json").write_text(json.dumps(config))
+    return out
+
+
+def _one_line_error(proc) -> str:
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1, proc.stderr[-3000:]
+    return lines[0]
+
+
+def test_a_policy_of_other_sizes_names_them(policy, tmp_path, bin_dir, subprocess_env):
+    """A policy trained on a 5-d state and a 7-d action, run on the 30-d desk: LeRobot's own error is a 40-line
+    `size mismatch for net.head.weight` that names neither size."""
+
+    def smaller(config):
+        config["input_features"]["observation.state"]["shape"] = [5]
+        config["output_features"]["action"]["shape"] = [7]
+
+    bad = _edited_config(policy, tmp_path / "small", smaller)
+    line = _one_line_error(_rollout(bin_dir, subprocess_env, bad, tmp_path))
+    desk = json.loads((policy / "config.json").read_text())
+    state, action = (desk["input_features"]["observation.state"]["shape"][0],
+                     desk["output_features"]["action"]["shape"][0])
+    assert f"observation.state 5 (the desk's: {state})" in line and f"action 7 (the desk's: {action})" in line
+    assert not (tmp_path / "r.rrd").exists()
+
+
+def test_truncated_weights_are_one_line(policy, tmp_path, bin_dir, subprocess_env):
+    bad = tmp_path / "truncated"
+    shutil.copytree(policy, bad)
+    weights = bad / "model.safetensors"
+    weights.write_bytes(weights.read_bytes()[: weights.stat().st_size // 2])
+    line = _one_line_error(_rollout(bin_dir, subprocess_env, bad, tmp_path))
+    assert "model.safetensors cannot be read" in line and str(bad) in line
+
+
+def test_a_state_file_outside_the_folder_is_refused(policy, tmp_path):
+    data = json.loads((policy / "policy_preprocessor.json").read_text())
+    step = next(s for s in data["steps"] if s.get("state_file"))
+    step["state_file"] = "../elsewhere/stats.safetensors"
+    folder = tmp_path / "escape"
+    shutil.copytree(policy, folder)
+    (folder / "policy_preprocessor.json").write_text(json.dumps(data))
+    with pytest.raises(UntrustedStepError, match=r"state_file '\.\./elsewhere/stats\.safetensors' is not a"):
+        check_processor_steps(str(folder))
