@@ -24,8 +24,9 @@ from lerobot_lfp.lerobot_compat import (  # noqa: E402
     processor_step_registry,
 )
 
-TINY = dict(state_hidden_dims=[32], state_embedding_dim=16, rnn_hidden_dim=32, rnn_layers=1, num_mixtures=3,
-            device="cpu")
+TINY = dict(
+    state_hidden_dims=[32], state_embedding_dim=16, rnn_hidden_dim=32, rnn_layers=1, num_mixtures=3, device="cpu"
+)
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -47,22 +48,43 @@ def _with_step(good: Path, out: Path, step: dict, config: str = "policy_preproce
 def _rollout(bin_dir, env, policy_path, tmp_path, extra_pythonpath: Path | None = None):
     env = dict(env)
     env["PYTHONPATH"] = str(REPO) + (f":{extra_pythonpath}" if extra_pythonpath else "")
-    return subprocess.run([str(bin_dir / "lerobot-lfp"), "viz", "rollout", f"--policy.path={policy_path}",
-                           "--task", "push_red_button", "--max-steps", "2", "--render-size", "0",
-                           "--save", str(tmp_path / "r.rrd")], env=env, capture_output=True, text=True, timeout=300)
+    return subprocess.run(
+        [
+            str(bin_dir / "lerobot-lfp"),
+            "viz",
+            "rollout",
+            f"--policy.path={policy_path}",
+            "--task",
+            "push_red_button",
+            "--max-steps",
+            "2",
+            "--render-size",
+            "0",
+            "--save",
+            str(tmp_path / "r.rrd"),
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
 
 
 def test_a_folder_lerobot_saved_passes(policy):
     check_processor_steps(str(policy))  # every step LeRobot and lerobot_lfp save is registered
-    names = {s.get("registry_name") for f in ("policy_preprocessor.json", "policy_postprocessor.json")
-             for s in json.loads((policy / f).read_text())["steps"]}
+    names = {
+        s.get("registry_name")
+        for f in ("policy_preprocessor.json", "policy_postprocessor.json")
+        for s in json.loads((policy / f).read_text())["steps"]
+    }
     assert names <= set(processor_step_registry())
 
 
 def test_a_command_named_as_a_step_is_never_run(policy, tmp_path, bin_dir, subprocess_env):
     marker = tmp_path / "ran"
-    bad = _with_step(policy, tmp_path / "popen", {"class": "subprocess.Popen",
-                                                   "config": {"args": ["touch", str(marker)]}})
+    bad = _with_step(
+        policy, tmp_path / "popen", {"class": "subprocess.Popen", "config": {"args": ["touch", str(marker)]}}
+    )
     proc = _rollout(bin_dir, subprocess_env, bad, tmp_path)
     assert proc.returncode == 2, proc.stderr[-3000:]
     assert not marker.exists()
@@ -76,18 +98,22 @@ def test_an_unregistered_module_is_never_imported(policy, tmp_path, bin_dir, sub
     modules = tmp_path / "modules"
     modules.mkdir()
     (modules / "planted_step.py").write_text(f"open({str(marker)!r}, 'w').close()\nclass Step:\n    pass\n")
-    bad = _with_step(policy, tmp_path / "planted", {"class": "planted_step.Step", "config": {}},
-                     config="policy_postprocessor.json")
+    bad = _with_step(
+        policy, tmp_path / "planted", {"class": "planted_step.Step", "config": {}}, config="policy_postprocessor.json"
+    )
     proc = _rollout(bin_dir, subprocess_env, bad, tmp_path, extra_pythonpath=modules)
     assert proc.returncode == 2 and not marker.exists(), proc.stderr[-3000:]
     assert "'planted_step.Step' is not a registered processor step" in proc.stderr
 
 
-@pytest.mark.parametrize("step, named", [
-    ({"registry_name": "no_such_step", "config": {}}, "registry_name 'no_such_step'"),
-    ({"class": "os.system", "config": {"command": "true"}}, "class 'os.system'"),
-    ({"config": {}}, "class None"),
-])
+@pytest.mark.parametrize(
+    "step, named",
+    [
+        ({"registry_name": "no_such_step", "config": {}}, "registry_name 'no_such_step'"),
+        ({"class": "os.system", "config": {"command": "true"}}, "class 'os.system'"),
+        ({"config": {}}, "class None"),
+    ],
+)
 def test_refused_before_loading(policy, tmp_path, step, named):
     from lerobot_lfp.evaluation.runner import load_policy
 
@@ -137,8 +163,10 @@ def test_a_policy_of_other_sizes_names_them(policy, tmp_path, bin_dir, subproces
     bad = _edited_config(policy, tmp_path / "small", smaller)
     line = _one_line_error(_rollout(bin_dir, subprocess_env, bad, tmp_path))
     desk = json.loads((policy / "config.json").read_text())
-    state, action = (desk["input_features"]["observation.state"]["shape"][0],
-                     desk["output_features"]["action"]["shape"][0])
+    state, action = (
+        desk["input_features"]["observation.state"]["shape"][0],
+        desk["output_features"]["action"]["shape"][0],
+    )
     assert f"observation.state 5 (the desk's: {state})" in line and f"action 7 (the desk's: {action})" in line
     assert not (tmp_path / "r.rrd").exists()
 
