@@ -91,7 +91,7 @@ def load_policy(path: str | Path, device: str | None = None, policy_cfg=None) ->
     from lerobot_lfp.lerobot_compat import check_processor_steps, make_pretrained_processors
 
     lerobot_lfp.register()
-    path = check_policy_path(path)
+    path = local_policy_folder(check_policy_path(path))
     cfg = PreTrainedConfig.from_pretrained(path) if policy_cfg is None else policy_cfg
     cfg.pretrained_path = path
     if device is None:
@@ -109,6 +109,28 @@ def load_policy(path: str | Path, device: str | None = None, policy_cfg=None) ->
     policy.eval()
     pre, post = make_pretrained_processors(cfg, path, preprocessor_overrides={"device_processor": {"device": device}})
     return LoadedPolicy(path, policy, pre, post)
+
+
+def local_policy_folder(path: str) -> str:
+    """A local folder as it is; a Hub id downloaded once, whole, into the Hub cache (its snapshot folder is returned).
+
+    What is checked before loading (`check_processor_steps`) must be what is loaded: resolving the id again for each
+    file would let the repo change between the check and the load."""
+    if Path(path).is_dir():
+        return path
+    from huggingface_hub import snapshot_download
+    from huggingface_hub.errors import HfHubHTTPError, LocalEntryNotFoundError, RepositoryNotFoundError
+
+    try:
+        return snapshot_download(repo_id=path, repo_type="model", allow_patterns=["*.json", "*.safetensors"])
+    except RepositoryNotFoundError:
+        raise FileNotFoundError(f"policy {path!r}: no such local folder, and no model repo of that name on the Hub "
+                                "(or it is private and the token cannot read it)") from None
+    except LocalEntryNotFoundError:
+        raise FileNotFoundError(f"policy {path!r}: no such local folder, and it is not in the Hub cache "
+                                "(HF_HUB_OFFLINE is set, or the Hub cannot be reached)") from None
+    except HfHubHTTPError as e:
+        raise FileNotFoundError(f"policy {path!r}: the Hub download failed ({_first_line(e)})") from None
 
 
 def check_policy_fits_env(path: str, policy_cfg, env_cfg) -> None:

@@ -14,6 +14,8 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from lerobot_lfp.process_lifetime import preexec_die_with_parent
+
 
 @dataclass
 class Job:
@@ -88,8 +90,10 @@ def run_jobs(jobs: list[Job], work: Path, lanes: int, env: dict[str, str], log: 
                 fh.write(" ".join(cmd) + "\n\n")
                 fh.flush()
                 # Its own process group, so stopping the study stops the job's own children too (collection's
-                # worker pool), not only the job.
-                proc = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=full_env, start_new_session=True)
+                # worker pool), not only the job; and killed with the study if the study dies without stopping it
+                # (SIGKILL, a crash), where nothing in it runs to stop the job.
+                proc = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=full_env, start_new_session=True,
+                                        preexec_fn=preexec_die_with_parent)
                 running[job.name] = (proc, time.time(), fh, job.exclusive)
                 pending.remove(job)
                 log(f"start {job.name}")
