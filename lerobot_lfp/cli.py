@@ -268,9 +268,14 @@ def one_line(e: BaseException) -> str:
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["train"]:  # lerobot-train's own arguments, passed through untouched
+        from lerobot_lfp.lerobot_compat import UntrustedStepError
         from lerobot_lfp.train import main as train_main
 
-        train_main(argv[1:])
+        try:
+            train_main(argv[1:])
+        except UntrustedStepError as e:  # only this: a training's own errors keep their traceback
+            print(f"lerobot-lfp train: error: {one_line(e)}", file=sys.stderr)
+            return 2
         return 0
     if argv[:1] == ["eval"]:  # lerobot-eval's own arguments, evaluated per task
         from lerobot_lfp.evaluation.cli_eval import main as eval_main

@@ -192,6 +192,17 @@ def resumed_step(cfg) -> int:
     return int(json.loads(path.read_text())["step"]) if path.exists() else 0
 
 
+def check_policy_path_arg(args: list[str]) -> None:
+    """Fine-tuning a saved policy (`--policy.path`): lerobot-train loads its processors with LeRobot's loader, which
+    imports and calls the classes they name; refuse unregistered ones first (`lerobot_compat.check_processor_steps`)."""
+    from lerobot_lfp.evaluation.cli_eval import _policy_path_arg
+    from lerobot_lfp.lerobot_compat import check_processor_steps
+
+    path = _policy_path_arg(args)
+    if path:
+        check_processor_steps(path)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Run lerobot-train's main with `argv` (default: this process's arguments after `train`)."""
     from lerobot.scripts import lerobot_train
@@ -200,6 +211,7 @@ def main(argv: list[str] | None = None) -> None:
 
     opts, args = split_lfp_args(sys.argv[1:] if argv is None else argv)
     args = translate_train_args(args)  # --eval_freq (0.4.4) or --env_eval_freq (0.6): either works here
+    check_policy_path_arg(args)
     held_out: dict = {}
     state: dict = {}
     original_update = lerobot_train.update_policy

@@ -49,10 +49,10 @@ def play(tmp_path_factory, bin_dir, subprocess_env) -> Path:
 @pytest.mark.parametrize(
     "minutes, named",
     [
-        ("inf", "--minutes must be a finite number > 0, got inf"),
-        ("nan", "--minutes must be a finite number > 0"),
+        ("inf", "--minutes must be > 0 and finite, got inf"),
+        ("nan", "--minutes must be > 0 and finite"),
         ("0.0001", "--minutes 0.0001 is shorter than one frame"),
-        ("-1", "--minutes must be a finite number > 0"),
+        ("-1", "--minutes must be > 0 and finite"),
     ],
 )
 def test_minutes_that_make_no_episode_or_never_end(minutes, named, tmp_path, bin_dir, subprocess_env):

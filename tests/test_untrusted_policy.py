@@ -189,3 +189,30 @@ def test_a_state_file_outside_the_folder_is_refused(policy, tmp_path):
     (folder / "policy_preprocessor.json").write_text(json.dumps(data))
     with pytest.raises(UntrustedStepError, match=r"state_file '\.\./elsewhere/stats\.safetensors' is not a"):
         check_processor_steps(str(folder))
+
+
+def test_fine_tuning_a_folder_never_runs_its_steps(policy, play_root, tmp_path, bin_dir, subprocess_env):
+    """`lerobot-lfp train --policy.path=...` (fine-tuning): lerobot-train would load the folder's processors with
+    LeRobot's loader."""
+    marker = tmp_path / "ran"
+    bad = _with_step(
+        policy, tmp_path / "popen", {"class": "subprocess.Popen", "config": {"args": ["touch", str(marker)]}}
+    )
+    proc = subprocess.run(
+        [
+            str(bin_dir / "lerobot-lfp"),
+            "train",
+            f"--policy.path={bad}",
+            "--dataset.repo_id=test/play",
+            f"--dataset.root={play_root}",
+            "--steps=1",
+            f"--output_dir={tmp_path / 'run'}",
+            "--wandb.enable=false",
+        ],
+        env={**subprocess_env, "PYTHONPATH": str(REPO)},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 2 and not marker.exists(), proc.stderr[-3000:]
+    assert "'subprocess.Popen' is not a registered processor step" in proc.stderr.strip().splitlines()[-1]

@@ -235,7 +235,7 @@ def _frames_of(flag: str, minutes: float) -> int:
     """`minutes` as a whole number of frames at FPS, at least one; inf, nan and lengths under one frame are
     refused naming the flag (they would make no episode, or never end)."""
     if not math.isfinite(minutes) or minutes <= 0:
-        raise ValueError(f"{flag} must be a finite number > 0, got {minutes}")
+        raise ValueError(f"{flag} must be > 0 and finite, got {minutes}")
     frames = int(round(minutes * 60 * FPS))
     if frames < 1:
         raise ValueError(f"{flag} {minutes} is shorter than one frame (1/{FPS} s = {1 / (60 * FPS):.2g} minutes)")
