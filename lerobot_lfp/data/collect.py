@@ -20,7 +20,6 @@ import numpy as np
 
 from lerobot_lfp.envs.controller import ACTION_DIM, ACTION_NAMES, CONTROL_HZ
 from lerobot_lfp.envs.scene import STATE_DIM, STATE_NAMES
-from lerobot_lfp.errors import UserError
 from lerobot_lfp.process_lifetime import die_with_parent
 
 FPS = CONTROL_HZ
@@ -356,8 +355,9 @@ def _write_all(writer, specs: list[EpisodeSpec], root, resume: bool, workers: in
     return {"episodes": writer.num_episodes, "frames": writer.num_frames}
 
 
-class CollectionStopped(UserError, RuntimeError):
-    """A worker died; every episode written so far is kept and `--resume` goes on from there."""
+class CollectionStopped(RuntimeError):
+    """A worker died; every episode written so far is kept and `--resume` goes on from there. Not a UserError: the
+    traceback (and a crashed worker's stack above it) is what tells why."""
 
 
 def _worker_start(parent: int) -> None:
