@@ -218,8 +218,10 @@ def play_specs(
 ) -> list[EpisodeSpec]:
     total = _frames_of("--minutes", minutes)
     per = _frames_of("--episode-minutes", episode_minutes)
-    if not math.isfinite(noise) or noise < 0 or (noise > 0 and kind != "play"):
-        raise ValueError(f"--noise must be a finite number >= 0 and is for play only; got {noise} for {kind!r}")
+    if not math.isfinite(noise):
+        raise ValueError(f"--noise must be a finite number (m), got {noise}")
+    if noise < 0 or (noise > 0 and kind != "play"):
+        raise ValueError(f"--noise must be >= 0 and is for play only; got {noise} for {kind!r}")
     n = math.ceil(total / per)
     return [
         EpisodeSpec(
@@ -362,6 +364,6 @@ class CollectionStopped(RuntimeError):
 
 def _worker_start(parent: int) -> None:
     """A pool worker's first act: end when the collection's process dies (even by SIGKILL, when nothing in it runs
-    to stop the pool), and print the Python stack if it crashes."""
+    to stop the pool; `process_lifetime`), and print the Python stack if it crashes."""
     die_with_parent(parent)
     faulthandler.enable()
