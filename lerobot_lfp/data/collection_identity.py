@@ -75,7 +75,8 @@ def claim_identity(root: str | Path, identity: dict, episodes_on_disk: int) -> N
     if have is None:
         raise OtherCollectionError(
             f"cannot resume {root}: it holds {episodes_on_disk} episodes but no {IDENTITY_PATH}, so whether they come "
-            "from this collection (kind, seed, episode length) cannot be checked; collect into another root"
+            "from this collection (kind, seed, episode length) cannot be checked; collect into another root (or, "
+            f"if they are from this very command, write {json.dumps(identity)} to {root / IDENTITY_PATH})"
         )
     diffs = differences(have, identity)
     if diffs:
