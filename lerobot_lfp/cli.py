@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from lerobot_lfp.envs.playground_env import CAMERAS
+from lerobot_lfp.errors import UserError
 
 
 def _camera_args(p: argparse.ArgumentParser) -> None:
@@ -96,6 +97,9 @@ def _rerun_sink_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--serve", action="store_true", help="also stream to a `rerun --serve-web` web viewer")
     p.add_argument("--grpc-port", type=int, default=9876, help="rerun gRPC port for --spawn / --serve")
     p.add_argument("--web-port", type=int, default=9090, help="web viewer port for --serve")
+    p.add_argument("--bind", default="127.0.0.1",
+                   help="address the --serve servers listen on (default 127.0.0.1: this machine only; 0.0.0.0: "
+                        "every interface, anyone who can reach this machine can read the recording)")
 
 
 def _viz_parsers(sub) -> None:
@@ -124,8 +128,21 @@ def _viz_parsers(sub) -> None:
 def _viz(args: argparse.Namespace) -> None:
     from lerobot_lfp.viz.rerun_sinks import close_recording, open_recording
 
+    fresh_file = args.save is not None and not Path(args.save).exists()
     rec = open_recording(f"lerobot_lfp_{args.viz_kind}", save=args.save, spawn=args.spawn, serve=args.serve,
-                         grpc_port=args.grpc_port, web_port=args.web_port)
+                         grpc_port=args.grpc_port, web_port=args.web_port, bind=args.bind)
+    try:
+        result = _record(args, rec)
+    except BaseException:
+        if fresh_file:  # a recording that failed before it began leaves no file behind
+            rec.disconnect()
+            Path(args.save).unlink(missing_ok=True)
+        raise
+    close_recording(rec)
+    print(result + (f"; wrote {args.save}" if args.save else ""))
+
+
+def _record(args: argparse.Namespace, rec) -> str:
     if args.viz_kind == "rollout":
         from lerobot_lfp.viz.rollout import record_rollout
 
@@ -139,8 +156,7 @@ def _viz(args: argparse.Namespace) -> None:
 
         r = record_dataset_episode(args.root, args.episode, rec, window=args.window)
         result = f"episode {r.episode}: {r.frames} frames, {len(r.events)} oracle events"
-    close_recording(rec)
-    print(result + (f"; wrote {args.save}" if args.save else ""))
+    return result
 
 
 # ----- hub: datasets and policies on the Hugging Face Hub --------------------------------------------------------
@@ -157,7 +173,9 @@ def _hub_parsers(sub) -> None:
                       help="policies: the training data, if the folder has no train_config.json")
     pull = ops.add_parser("pull", help="download a dataset or policy repo into a folder")
     pull.add_argument("repo_id", help="USER/NAME")
-    pull.add_argument("--root", type=Path, required=True)
+    pull.add_argument("--root", type=Path, required=True, help="an empty folder (or one that does not exist yet)")
+    pull.add_argument("--replace", action="store_true",
+                      help="--root holds something: download beside it, then replace it whole with the download")
 
 
 def _hub(args: argparse.Namespace) -> None:
@@ -167,7 +185,7 @@ def _hub(args: argparse.Namespace) -> None:
         done = hub.push(args.dir, args.repo_id, private=args.private, eval_info=args.eval_info,
                         dataset_repo_id=args.dataset_repo_id)
     else:
-        done = hub.pull(args.repo_id, args.root)
+        done = hub.pull(args.repo_id, args.root, replace=args.replace)
     print(done)
 
 
@@ -214,9 +232,21 @@ def _collect(args: argparse.Namespace) -> dict:
                             "demos": "Expert demonstrations of the 18 playground tasks.",
                             "random": "Random exploration of the lerobot_lfp desk."}[args.kind]}
     summary = c.collect(specs, args.root, args.repo_id, resume=args.resume, workers=args.workers, card=card,
-                        progress=not args.no_progress)
+                        progress=not args.no_progress, identity=_collection_identity(args))
     print(f"wrote {summary['episodes']} episodes, {summary['frames']} frames to {args.root}")
     return summary
+
+
+def _collection_identity(args: argparse.Namespace) -> dict:
+    """The options that decide the episodes (`collection_identity`): a `--resume` must repeat them."""
+    from lerobot_lfp.data.collection_identity import collection_identity
+
+    if args.kind == "demos":
+        return collection_identity("demos", args.seed, tasks=parse_tasks(args.tasks), per_task=args.per_task)
+    options = {"episode_minutes": args.episode_minutes}
+    if args.kind == "play":
+        options.update(noise=args.noise, noise_moving=args.noise_moving, noise_clear=args.noise_clear)
+    return collection_identity(args.kind, args.seed, **options)
 
 
 def _render(args: argparse.Namespace) -> None:
@@ -227,20 +257,37 @@ def _render(args: argparse.Namespace) -> None:
         print(f"wrote {p}")
 
 
+# Bad input and states on disk the user has to change: one line on stderr, exit 2. The project's own errors are
+# UserError; ValueError and the file errors are what argument checks and LeRobot's loaders raise for bad values.
+USER_ERRORS = (UserError, ValueError, FileExistsError, FileNotFoundError, NotADirectoryError, IsADirectoryError,
+               PermissionError)
+
+
+def one_line(e: BaseException) -> str:
+    """The error's message on one line (a multi-line message, e.g. draccus's, is joined)."""
+    text = " ".join(line.strip() for line in str(e).strip().splitlines() if line.strip())
+    return text or type(e).__name__
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv[:1] == ["train"]:  # lerobot-train's own arguments, passed through untouched
+        from lerobot_lfp.lerobot_compat import UntrustedStepError
         from lerobot_lfp.train import main as train_main
 
-        train_main(argv[1:])
+        try:
+            train_main(argv[1:])
+        except UntrustedStepError as e:  # only this: a training's own errors keep their traceback
+            print(f"lerobot-lfp train: error: {one_line(e)}", file=sys.stderr)
+            return 2
         return 0
     if argv[:1] == ["eval"]:  # lerobot-eval's own arguments, evaluated per task
         from lerobot_lfp.evaluation.cli_eval import main as eval_main
 
         try:
             return eval_main(argv[1:])
-        except (ValueError, FileNotFoundError) as e:
-            print(f"lerobot-lfp eval: error: {e}", file=sys.stderr)
+        except USER_ERRORS as e:
+            print(f"lerobot-lfp eval: error: {one_line(e)}", file=sys.stderr)
             return 2
     args = build_parser().parse_args(argv)
     try:
@@ -270,8 +317,8 @@ def main(argv: list[str] | None = None) -> int:
             from lerobot_lfp.policies.mpc.plan_prior import run as mpc_prior
 
             return mpc_prior(args)
-    except (ValueError, FileExistsError, FileNotFoundError) as e:
-        print(f"lerobot-lfp: error: {e}", file=sys.stderr)
+    except USER_ERRORS as e:
+        print(f"lerobot-lfp: error: {one_line(e)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("lerobot-lfp: interrupted; every completed episode is on disk (rerun with --resume)", file=sys.stderr)
