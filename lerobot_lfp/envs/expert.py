@@ -257,6 +257,22 @@ def skill_door(scene: Scene, style: Style, distance: float) -> list[Waypoint]:
     return skill_push(scene, style, start, end, yaw=np.pi / 2, retreat=0.12)
 
 
+# Where a withdrawn-hand goal leaves the arm (`skill_withdraw`): the nominal start of every scene
+# (`initial_state.ARM_START`), pointing down at yaw 0 with the gripper open.
+REST_POS = np.array([0.36, 0.0, 0.26])
+REST_YAW = 0.0
+
+
+def skill_withdraw(style: Style, pos: np.ndarray, yaw: float) -> list[Waypoint]:
+    """From the commanded pose (`pos`, `yaw`): open the gripper, rise clear of the desk, go to the rest pose
+    (REST_POS, open). What a user does before showing the desk they want, so the goal shows the scene and not the
+    hand at its work."""
+    here = np.asarray(pos, dtype=np.float64).copy()
+    up = np.array([here[0], here[1], max(here[2], REST_POS[2], SAFE_Z)])
+    return [Waypoint(here, yaw, 0.0, style.speed), Waypoint(up, yaw, 0.0, style.speed),
+            Waypoint(REST_POS.copy(), REST_YAW, 0.0, style.speed, settle=5)]
+
+
 def skill_move_to(scene: Scene, style: Style, pos: np.ndarray, yaw: float, grip: float) -> list[Waypoint]:
     return [Waypoint(np.asarray(pos, dtype=np.float64), yaw, grip, style.speed, settle=style.pause)]
 

@@ -12,7 +12,12 @@ reaches a policy as ``observation.images.goal_<camera>`` and ``observation.robot
 success; the goal entries then hold the start observation), or ``"chain"`` (seed s runs chain case s of
 `envs.chains`: five goals in turn, the next given once the current subtask's oracle fires, judged against the scene
 when that goal was given; at most ``subtask_steps`` steps per subtask; reward 1 per finished subtask, so
-LeRobot's ``sum_reward`` is the chain's length, and ``is_success`` means all five).
+LeRobot's ``sum_reward`` is the chain's length, and ``is_success`` means all five), or ``"compound"`` (seed s runs
+compound case s of `envs.scene_goals`: one goal holding two tasks' changes, a success once both hold).
+
+``goals`` picks how a task's goal is made (`envs.scene_goals`): ``"standard"`` (the observation when the expert's
+oracle fires), ``"withdrawn"`` (the same change, captured once the expert's arm is back at a rest pose, open; the 15
+tasks of ``WITHDRAWN_TASKS``, which ``"all"`` then cycles through) or ``"compound"`` (task ``"compound"``).
 """
 
 from __future__ import annotations
@@ -27,11 +32,20 @@ from lerobot_lfp.envs.chains import CHAIN_LENGTH, ChainCase, chain_case
 from lerobot_lfp.envs.controller import ACTION_HIGH, ACTION_LOW, EndEffectorController
 from lerobot_lfp.envs.initial_state import MAX_PERTURBATION, apply_scene, sample_scene
 from lerobot_lfp.envs.scene import STATE_DIM, Scene, SceneState
+from lerobot_lfp.envs.scene_goals import (
+    COMPOUND_TASK,
+    WITHDRAWN_TASKS,
+    CompoundCase,
+    check_goal_kind,
+    check_withdrawn_task,
+    compound_achieved,
+    compound_case,
+)
 from lerobot_lfp.envs.tasks import TASKS, achieved, check_task_name, snapshot
 from lerobot_lfp.envs.test_cases import TestCase, make_test_case
 
 CAMERAS = ("static", "gripper")
-SPECIAL_TASKS = ("all", "play", "chain")
+SPECIAL_TASKS = ("all", "play", "chain", COMPOUND_TASK)
 
 
 def check_env_task(task: str) -> str:
@@ -40,7 +54,26 @@ def check_env_task(task: str) -> str:
     try:
         return check_task_name(task)
     except ValueError:
-        raise ValueError(f"unknown task {task!r}; expected 'all', 'play' or one of: {', '.join(TASKS)}") from None
+        raise ValueError(f"unknown task {task!r}; expected one of {list(SPECIAL_TASKS)} or of: "
+                         f"{', '.join(TASKS)}") from None
+
+
+def check_env_goals(task: str, goals: str) -> str:
+    """The env's task for `goals`: "compound" goals run task "compound" ("all" stands for it); withdrawn goals exist
+    for WITHDRAWN_TASKS ("all" cycles through them). A clear error for any other pairing."""
+    task = check_env_task(task)
+    if check_goal_kind(goals) == "compound":
+        if task not in ("all", COMPOUND_TASK):
+            raise ValueError(f"goals='compound' runs task {COMPOUND_TASK!r} (two tasks per goal); got task {task!r}")
+        return COMPOUND_TASK
+    if task == COMPOUND_TASK:
+        raise ValueError(f"task {COMPOUND_TASK!r} needs goals='compound', got goals={goals!r}")
+    if goals == "withdrawn":
+        if task in ("play", "chain"):
+            raise ValueError(f"goals='withdrawn' makes single-task goals; task {task!r} has none of its own")
+        if task != "all":
+            check_withdrawn_task(task)
+    return task
 
 
 class PlaygroundEnv(gym.Env):
@@ -48,8 +81,10 @@ class PlaygroundEnv(gym.Env):
 
     def __init__(self, task: str = "all", cameras: tuple[str, ...] | list[str] = CAMERAS, image_size: int = 128,
                  episode_steps: int = 300, perturbation: float = 0.0, split: str = "test",
-                 render_mode: str = "rgb_array", ik_iterations: int = 2, subtask_steps: int = 300) -> None:
-        self.task = check_env_task(task)
+                 render_mode: str = "rgb_array", ik_iterations: int = 2, subtask_steps: int = 300,
+                 goals: str = "standard") -> None:
+        self.goals = "compound" if task == COMPOUND_TASK else check_goal_kind(goals)  # the task names its goals
+        self.task = check_env_goals(task, self.goals)
         self.cameras = tuple(cameras)
         unknown = [c for c in self.cameras if c not in CAMERAS]
         if unknown:
@@ -58,8 +93,9 @@ class PlaygroundEnv(gym.Env):
             raise ValueError(f"image_size must be >= 16 pixels, got {image_size}")
         if not 0.0 <= perturbation <= MAX_PERTURBATION:
             raise ValueError(f"perturbation {perturbation} m is outside [0, {MAX_PERTURBATION}] m")
-        if self.task == "chain" and perturbation > 0:
-            raise ValueError("chains start from their own seeded scene; perturbation must be 0 for task 'chain'")
+        if self.task in ("chain", COMPOUND_TASK) and perturbation > 0:
+            raise ValueError(f"{self.task} cases start from their own seeded scene; perturbation must be 0 for task "
+                             f"{self.task!r}")
         if render_mode != "rgb_array":
             raise ValueError(f"render_mode {render_mode!r} is not supported; expected 'rgb_array'")
         self.image_size = image_size
@@ -88,6 +124,7 @@ class PlaygroundEnv(gym.Env):
         self.current_task = TASKS[0] if self.task == "all" else self.task
         self.test_case: TestCase | None = None
         self.chain_case: ChainCase | None = None
+        self.compound_case: CompoundCase | None = None
         self.chain_done = 0  # subtasks of the current chain finished so far
         self._chain_goal_images: list[dict[str, np.ndarray]] = []
         self._subtask_steps = 0
@@ -107,12 +144,16 @@ class PlaygroundEnv(gym.Env):
         options = options or {}
         if seed is None:
             seed = int(self.np_random.integers(0, 2**31 - 1))
-        task = check_env_task(options.get("task", self.task))
+        task = check_env_goals(options.get("task", self.task), self.goals)
         self.chain_case, self.chain_done, self._subtask_steps = None, 0, 0
+        self.compound_case = None
         if task == "chain":
             return self._reset_chain(seed)
+        if task == COMPOUND_TASK:
+            return self._reset_compound(seed)
         if task == "all":
-            task, index = TASKS[seed % len(TASKS)], seed // len(TASKS)
+            cycle = WITHDRAWN_TASKS if self.goals == "withdrawn" else TASKS
+            task, index = cycle[seed % len(cycle)], seed // len(cycle)
         else:
             index = seed
         self.current_task = task
@@ -125,7 +166,7 @@ class PlaygroundEnv(gym.Env):
             self._goal_state = self.scene.observation_state()
             self._goal_images = self._render_cameras()
         else:
-            self.test_case = make_test_case(self.scene, self.controller, task, index, self.split)
+            self.test_case = make_test_case(self.scene, self.controller, task, index, self.split, self.goals)
             self._goal_state = self.test_case.goal_state
             self._goal_images = self._render_cameras()
             if perturbation > 0:
@@ -152,7 +193,10 @@ class PlaygroundEnv(gym.Env):
         self._steps += 1
         if self.chain_case is not None:
             return self._step_chain()
-        success = self.current_task != "play" and achieved(self.current_task, self._start, snapshot(self.scene))
+        if self.compound_case is not None:
+            success = compound_achieved(self.compound_case.tasks, self._start, snapshot(self.scene))
+        else:
+            success = self.current_task != "play" and achieved(self.current_task, self._start, snapshot(self.scene))
         truncated = self._steps >= self._max_episode_steps
         info = {"is_success": bool(success), "task": self.current_task}
         return self._observation(), float(success), bool(success), bool(truncated), info
@@ -164,6 +208,19 @@ class PlaygroundEnv(gym.Env):
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+    # ----- compound goals --------------------------------------------------------------------------
+    def _reset_compound(self, seed: int):
+        case = compound_case(seed, self.split)
+        self.test_case, self.compound_case, self.current_task = None, case, COMPOUND_TASK
+        self._goal_state = np.asarray(case.goal_state, dtype=np.float32)
+        self.scene.set_state(case.goal_scene)
+        self._goal_images = self._render_cameras()
+        self.scene.set_state(case.initial)
+        self.controller.reset()
+        self._start = snapshot(self.scene)
+        self._steps = 0
+        return self._observation(), {"is_success": False, "task": self.current_task}
 
     # ----- chains ----------------------------------------------------------------------------------
     def _reset_chain(self, seed: int):

@@ -1,4 +1,4 @@
-"""gymnasium ids: `lerobot_lfp/playground-<task>` for the 18 tasks, `all`, `play` and `chain`."""
+"""gymnasium ids: `lerobot_lfp/playground-<task>` for the 18 tasks, `all`, `play`, `chain` and `compound`."""
 
 from __future__ import annotations
 

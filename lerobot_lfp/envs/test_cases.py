@@ -16,6 +16,7 @@ from lerobot_lfp.envs.controller import EndEffectorController
 from lerobot_lfp.envs.expert import WaypointFollower, expert_plan
 from lerobot_lfp.envs.initial_state import apply_scene, sample_scene
 from lerobot_lfp.envs.scene import Scene, SceneState
+from lerobot_lfp.envs.scene_goals import check_goal_kind, check_withdrawn_task, holds_withdrawn, withdraw
 from lerobot_lfp.envs.tasks import TASKS, Snapshot, achieved, check_task_name, snapshot
 
 # "train" seeds the expert demos, so no demo starts from a test or validation scene.
@@ -30,9 +31,10 @@ class TestCase:
     seed: int
     scene_params: dict
     initial: SceneState  # unperturbed start
-    goal_state: np.ndarray  # observation.state when the expert succeeded
+    goal_state: np.ndarray  # observation.state when the expert succeeded (withdrawn: once its hand was at rest)
     expert_steps: int
-    expert_actions: np.ndarray  # (T, 8), the actions that reached the goal
+    expert_actions: np.ndarray  # (T, 8), the actions that reached the goal (withdrawn: the withdrawal too)
+    goals: str = "standard"
 
 
 def case_seed(task: str, index: int, split: str = "test") -> int:
@@ -71,8 +73,16 @@ def follow_expert(scene: Scene, controller: EndEffectorController, task: str, rn
 
 
 def make_test_case(scene: Scene, controller: EndEffectorController, task: str, index: int,
-                   split: str = "test") -> TestCase:
-    """Build case `index` of `task`; leaves the scene at the goal."""
+                   split: str = "test", goals: str = "standard") -> TestCase:
+    """Build case `index` of `task`; leaves the scene at the goal.
+
+    `goals="withdrawn"`: the expert then finishes its plan and withdraws its arm to the rest pose, and the goal is
+    captured there (`envs.scene_goals`); a scene whose change does not survive that is redrawn.
+    """
+    if check_goal_kind(goals) == "compound":
+        raise ValueError("compound goals are cases of their own (envs.scene_goals.compound_case), not a task's")
+    if goals == "withdrawn":
+        check_withdrawn_task(task)
     seed = case_seed(task, index, split)
     rng = np.random.default_rng(seed)
     for _ in range(MAX_TRIES):
@@ -80,7 +90,14 @@ def make_test_case(scene: Scene, controller: EndEffectorController, task: str, i
         apply_scene(scene, controller, params, rng)
         controller.reset()
         initial = scene.get_state()
-        ok, actions = run_expert(scene, controller, task, rng)
+        start = snapshot(scene)
+        ok, actions, follower = follow_expert(scene, controller, task, rng, start=start)
+        if ok and goals == "withdrawn":
+            more, at_rest = withdraw(scene, controller, follower)
+            actions += more
+            ok = holds_withdrawn(task, start, scene, at_rest)
         if ok:
-            return TestCase(task, seed, params, initial, scene.observation_state(), len(actions), actions)
-    raise RuntimeError(f"the expert failed {MAX_TRIES} scenes in a row for {task} case {index} ({split})")
+            return TestCase(task, seed, params, initial, scene.observation_state(), len(actions), np.asarray(actions),
+                            goals)
+    raise RuntimeError(f"the expert failed {MAX_TRIES} scenes in a row for {task} case {index} ({split}, "
+                       f"{goals} goals)")

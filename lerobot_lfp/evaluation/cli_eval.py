@@ -11,6 +11,11 @@ and writes `eval_info.json` (LeRobot's schema plus `report`) and `eval_tasks.md`
 with `--rerun`, a recording) of the first chain. `--env.episode_length` is then the step limit per subtask.
 `--chain_streams=K` (ours) runs the same chains on K random streams of the policy's draws and reports their mean
 (`evaluation.chains`: one chain evaluation of a policy that samples is noisy).
+
+`--env.goals=withdrawn|compound` (a field of the env config) evaluates scene goals (`envs.scene_goals`): withdrawn
+goals on the 15 tasks that have them, `--eval.n_episodes` cases each; compound goals as one "compound" task of
+`--eval.n_episodes` cases, with `eval_info.json`'s `compound` report and its table (with a lamp, without, by pair of
+parts) in `eval_tasks.md`.
 """
 
 from __future__ import annotations
@@ -64,7 +69,7 @@ def run(cfg, rerun_path: str | None = None, chains: int | None = None, chain_str
     loaded = load_policy(cfg.policy.pretrained_path, device=str(cfg.policy.device or "cpu"), policy_cfg=cfg.policy)
     if chains is not None:
         return _run_chains(cfg, loaded, chains, rerun_path, chain_streams)
-    tasks = tasks_for(loaded.config, cfg.env.task or "all")
+    tasks = tasks_for(loaded.config, cfg.env.task or "all", cfg.env.goals)
     out = Path(cfg.output_dir)
     out.mkdir(parents=True, exist_ok=True)
     from lerobot_lfp.viz.rollout_recorder import recording_to
@@ -74,9 +79,15 @@ def run(cfg, rerun_path: str | None = None, chains: int | None = None, chain_str
                           batch_size=cfg.eval.batch_size, videos_dir=out / "videos",
                           videos_per_task=VIDEOS_PER_TASK, progress=True, recorder=recorder)
     (out / "eval_info.json").write_text(json.dumps(result, indent=2) + "\n")
-    title = (f"{loaded.config.type} on {cfg.env.split} cases, perturbation {cfg.env.perturbation} m "
-             f"(seeds {cfg.seed}..{(cfg.seed or 0) + cfg.eval.n_episodes - 1} per task)")
-    (out / "eval_tasks.md").write_text(report_markdown(result["report"], title))
+    goals = "" if cfg.env.goals == "standard" else f"{cfg.env.goals} goals, "
+    title = (f"{loaded.config.type} on {cfg.env.split} cases, {goals}perturbation {cfg.env.perturbation} m "
+             f"(seeds {cfg.seed or 0}..{(cfg.seed or 0) + cfg.eval.n_episodes - 1} per task)")
+    table = report_markdown(result["report"], title)
+    if "compound" in result:
+        from lerobot_lfp.evaluation.scene_goals import compound_markdown
+
+        table += "\n" + compound_markdown(result["compound"], f"{loaded.config.type}: compound goals by kind")
+    (out / "eval_tasks.md").write_text(table)
     a = result["report"]["average"]
     print(f"average over {a['tasks']} tasks: {100 * a['success']:.1f}% "
           f"(95% CI {100 * a['ci95'][0]:.1f}-{100 * a['ci95'][1]:.1f}%, {a['episodes']} episodes); "
@@ -87,6 +98,8 @@ def run(cfg, rerun_path: str | None = None, chains: int | None = None, chain_str
 def _run_chains(cfg, loaded, chains: int, rerun_path: str | None, streams: int = 1) -> dict:
     from lerobot_lfp.evaluation.chains import CHAIN_TASK, chain_markdown, evaluate_chains
 
+    if cfg.env.goals != "standard":
+        raise ValueError(f"--chains gives each chain's own goals; got --env.goals={cfg.env.goals}")
     if cfg.env.task not in (CHAIN_TASK, "all"):  # "all" is the env's default: not a choice the user made
         raise ValueError(f"--chains runs --env.task={CHAIN_TASK}; got --env.task={cfg.env.task}")
     cfg.env.task = CHAIN_TASK

@@ -103,18 +103,33 @@ def load_policy(path: str | Path, device: str | None = None, policy_cfg=None) ->
     return LoadedPolicy(path, policy, pre, post)
 
 
-def tasks_for(policy_cfg, task: str) -> list[str]:
-    """The tasks to evaluate for `--env.task`: bc is evaluated on the task it was trained for."""
+def tasks_for(policy_cfg, task: str, goals: str = "standard") -> list[str]:
+    """The tasks to evaluate for `--env.task` and `--env.goals`: bc is evaluated on the task it was trained for;
+    withdrawn goals on the tasks that have them (`envs.scene_goals.WITHDRAWN_TASKS`), compound goals as one
+    "compound" task."""
+    from lerobot_lfp.envs.scene_goals import COMPOUND_TASK, WITHDRAWN_TASKS, check_goal_kind, check_withdrawn_task
+
+    check_goal_kind(goals)
     own = getattr(policy_cfg, "task", None)
+    if goals == "compound":
+        if policy_cfg.type in SINGLE_TASK_TYPES:
+            raise ValueError(f"a {policy_cfg.type} policy does one task; compound goals hold two")
+        if task not in ("all", COMPOUND_TASK):
+            raise ValueError(f"--env.goals=compound runs --env.task={COMPOUND_TASK} (or all); got --env.task={task}")
+        return [COMPOUND_TASK]
+    if task == COMPOUND_TASK:
+        raise ValueError(f"--env.task={COMPOUND_TASK} needs --env.goals=compound")
+    pool = WITHDRAWN_TASKS if goals == "withdrawn" else TASKS
+    check = check_withdrawn_task if goals == "withdrawn" else check_task_name
     if policy_cfg.type in SINGLE_TASK_TYPES:
         if task == "all":
             if own is None:
-                raise ValueError(f"a {policy_cfg.type} policy does one task; pass --env.task=<one of {list(TASKS)}>")
-            return [own]
-        return [check_task_name(task)]
+                raise ValueError(f"a {policy_cfg.type} policy does one task; pass --env.task=<one of {list(pool)}>")
+            return [check(own)]
+        return [check(task)]
     if task == "play":
         raise ValueError("--env.task=play has no goal and no success signal; evaluate on 'all' or one task")
-    return list(TASKS) if task == "all" else [check_task_name(task)]
+    return list(pool) if task == "all" else [check(task)]
 
 
 def make_task_env(env_cfg, task: str, n_envs: int, action_log: dict | None = None, recorder=None, policy=None,
@@ -251,6 +266,13 @@ def evaluate(loaded: LoadedPolicy, env_cfg, tasks: list[str], episodes_per_task:
     all_ok = [s for v in successes.values() for s in v]
     overall = {"pc_success": 100 * float(np.mean(all_ok)), "n_episodes": len(all_ok), "eval_s": time.time() - start}
     out = {"per_task": per_task, "per_group": {"playground": dict(overall)}, "overall": overall, "report": report}
+    from lerobot_lfp.envs.scene_goals import COMPOUND_TASK
+
+    if COMPOUND_TASK in successes:
+        from lerobot_lfp.evaluation.scene_goals import compound_report
+
+        seeds = next(t["metrics"]["seeds"] for t in per_task if t["task"] == COMPOUND_TASK)
+        out["compound"] = compound_report(seeds, successes[COMPOUND_TASK], env_cfg.split)
     if record_actions:
         out["retries"] = retry_summary(rollouts)
     return out
