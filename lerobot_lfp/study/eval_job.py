@@ -5,7 +5,9 @@ evaluate it on the seeded test cases at each start perturbation.
 
 SPECS: a list of specs (or one), each {"name", "candidates": [pretrained_model dirs], "tasks": [...],
 "env": {PlaygroundEnvConfig fields}, "val_episodes", "test_episodes", "perturbations", "perturbed_episodes",
-"batch_size", "record_actions", "videos_dir", "seed"}.
+"batch_size", "record_actions", "videos_dir", "seed"} and optionally "scene_goals": {goal kind: test cases}, the
+scene goals the chosen checkpoint is also evaluated on (`envs.scene_goals`: "withdrawn", cases per task; "compound",
+cases in all), unperturbed.
 Selection never sees the test cases (split "val" has its own seeds).
 """
 
@@ -17,10 +19,10 @@ import time
 from pathlib import Path
 
 
-def _env(spec: dict, split: str, perturbation: float):
+def _env(spec: dict, split: str, perturbation: float, goals: str = "standard"):
     from lerobot_lfp.envs.configuration_playground import PlaygroundEnvConfig
 
-    return PlaygroundEnvConfig(split=split, perturbation=perturbation, **spec["env"])
+    return PlaygroundEnvConfig(split=split, perturbation=perturbation, goals=goals, **spec["env"])
 
 
 def select(spec: dict, progress: bool = True) -> tuple[str, list[dict]]:
@@ -66,10 +68,23 @@ def run(spec: dict) -> dict:
         out["test"][f"{p:.2f}"] = {"report": r["report"], "retries": r.get("retries")}
         print(f"[{spec['name']}] test, perturbation {p:.2f} m: {100 * r['report']['average']['success']:.1f}%",
               flush=True)
+    for goals, n in (spec.get("scene_goals") or {}).items():
+        out.setdefault("scene_goals", {})[goals] = scene_goal_result(loaded, spec, goals, n)
     if loaded.config.type == "mpc":  # planning's cost a control step, on this machine, one env
         out["planning_ms_per_step"] = loaded.policy.planning_ms(spec["tasks"][0])
     out["eval_s"] = time.time() - t0
     return out
+
+
+def scene_goal_result(loaded, spec: dict, goals: str, n: int) -> dict:
+    """The chosen checkpoint on `n` test cases of scene goals `goals` (per task; compound: in all), unperturbed."""
+    from lerobot_lfp.evaluation.runner import evaluate, tasks_for
+
+    t0 = time.time()
+    r = evaluate(loaded, _env(spec, "test", 0.0, goals), tasks_for(loaded.config, "all", goals), n,
+                 seed=spec["seed"], batch_size=spec["batch_size"])
+    print(f"[{spec['name']}] test, {goals} goals: {100 * r['report']['average']['success']:.1f}%", flush=True)
+    return {"report": r["report"], "compound": r.get("compound"), "eval_s": time.time() - t0}
 
 
 def run_job_main(argv: list[str] | None, usage: str, run_specs) -> int:

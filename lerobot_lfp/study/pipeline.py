@@ -144,6 +144,9 @@ class Study:
                 perturbations = [0.0] if name.endswith("_paper") else perturb(name)
                 specs = [self._spec(name, list(TASKS), self._candidates(name), perturbations,
                                     p.test_episodes_per_task, record=name == "lmp")]
+                if name in p.scene_goal_policies:
+                    specs[0]["scene_goals"] = {"withdrawn": p.withdrawn_episodes_per_task,
+                                               "compound": p.compound_test_cases}
             spec_path.parent.mkdir(parents=True, exist_ok=True)
             spec_path.write_text(json.dumps(specs, indent=2))
             return [PY, "-m", "lerobot_lfp.study.eval_job", str(spec_path), str(out)]

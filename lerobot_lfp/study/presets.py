@@ -88,6 +88,12 @@ class Preset:
     mpc_goals: tuple[str, ...] = ()
     mpc_test_episodes_per_task: int = 5
     goal_examples: int = 5
+    # Scene goals (`envs.scene_goals`) the chosen checkpoints of these policies are also tested on, unperturbed:
+    # withdrawn-hand goals on the 15 tasks that have them, `withdrawn_episodes_per_task` each, and
+    # `compound_test_cases` goals of two tasks' changes (half of them with a light).
+    scene_goal_policies: tuple[str, ...] = ("lmp", "gcbc")
+    withdrawn_episodes_per_task: int = 20
+    compound_test_cases: int = 100
     seed: int = 1000
 
     def __post_init__(self):
@@ -120,7 +126,7 @@ PRESETS = {
         perturbations=(0.0, 0.4), perturbed_episodes_per_task=1, episode_length=40, batch_size=8, test_chains=2,
         eval_batch_size=1, tsne_windows=64, tsne_demos_per_task=1, mpc_goals=("state", "classifier"),
         mpc_test_episodes_per_task=1, goal_examples=1, chain_policies=("lmp", "gcbc", "mtbc", "mpc"), mpc_test_chains=1,
-        chain_rng_streams=2,
+        chain_rng_streams=2, withdrawn_episodes_per_task=1, compound_test_cases=2,
         policy_overrides={**{t: ["--policy.rnn_hidden_dim=32", "--policy.state_hidden_dims=[32]"]
                              for t in ("lmp", "gcbc", "bc", "mtbc")},
                           "mpc": ["--policy.ensemble_size=2", "--policy.model_hidden_dims=[32]",

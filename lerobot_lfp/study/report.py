@@ -40,6 +40,24 @@ def _aggregate(results: list[dict], key: str) -> dict:
     return {"per_task": per_task, "average": sum(per_task.values()) / len(per_task), "ci95": [lo, hi], "episodes": n}
 
 
+def scene_goal_summary(results: list[dict]) -> dict:
+    """The scene goals' results of one policy's evaluation (`envs.scene_goals`): withdrawn-hand goals' average over
+    their tasks with its interval and per task, compound goals' share with and without a light; {} when not run."""
+    found = results[0].get("scene_goals") if len(results) == 1 else None
+    if not found:
+        return {}
+    out = {}
+    if "withdrawn" in found:
+        r = found["withdrawn"]["report"]
+        out["withdrawn"] = {"average": r["average"]["success"], "ci95": r["average"]["ci95"],
+                            "episodes": r["average"]["episodes"],
+                            "per_task": {t: v["success"] for t, v in r["per_task"].items()}}
+    if "compound" in found and found["compound"].get("compound"):
+        out["compound"] = {k: v for k, v in found["compound"]["compound"].items() if k != "pairs"}
+        out["compound"]["pairs"] = {k: v["success"] for k, v in found["compound"]["compound"]["pairs"].items()}
+    return out
+
+
 def _paper_steps(p: dict) -> str:
     """The paper-recipe runs' optimizer steps, in words (a preset without the field gave them the type's own)."""
     steps = p.get("paper_recipe_steps")
@@ -65,6 +83,9 @@ def summarize(evals: dict, analysis: dict, study, sessions: list[float], command
         }
         if name in mpc:
             policies[name]["planning_ms_per_step"] = results[0].get("planning_ms_per_step")
+        scene = scene_goal_summary(results)
+        if scene:
+            policies[name]["scene_goals"] = scene
     demo_minutes = analysis["coverage"]["curves"]["demos"]["total_minutes"]
     ablation = {}
     for r in evals["ablation"]:
@@ -132,6 +153,17 @@ def targets(s: dict) -> list[dict]:
         theirs = [pol["gcbc"]["per_task"][t] for t in ARTICULATION_TASKS]
         out.append({"target": "MPC (goal states) >= GCBC on the door, drawer and button tasks",
                     "value": sum(mine) / len(mine), "met": sum(mine) >= sum(theirs)})
+    scene = pol["lmp"].get("scene_goals") or {}
+    if "withdrawn" in scene:
+        v = scene["withdrawn"]["average"]
+        out.append({"target": "LMP >= 70% on withdrawn-hand goals (average over their tasks)", "value": v,
+                    "met": v >= 0.70})
+    if "compound" in scene:
+        v = scene["compound"]["all"]["success"]
+        out.append({"target": "LMP >= 50% on compound goals", "value": v, "met": v >= 0.50})
+    if scene:
+        out.append({"target": "LMP >= 88% on the standard cases beside the scene goals", "value": lmp,
+                    "met": lmp >= 0.88})
     if "lmp" in chains:
         length = chains["lmp"]["average_length"]
         out += [{"target": "LMP's average chain length > 3.0", "value": length, "met": length > 3.0}]
@@ -341,6 +373,7 @@ def markdown(s: dict, files: dict[str, str]) -> str:
                 r = c["per_task"].get(t)
                 cells.append("-" if r is None else f"{r['done']} / {r['attempted']}")
             L.append(f"| {t} | " + " | ".join(cells) + " |")
+    L += scene_goal_markdown(s)
     L += ["", "## Latent plan space (Fig. 4)", ""]
     if "latents" in files:
         L += [f"![t-SNE]({files['latents']})", "", "Plan-recognition means of random play windows (grey) and of "
@@ -367,6 +400,45 @@ def markdown(s: dict, files: dict[str, str]) -> str:
         L.append(f"| {t['target']} | {shown} | {'yes' if t['met'] else '**no**'} |")
     L.append("")
     return "\n".join(L)
+
+
+def scene_goal_markdown(s: dict) -> list[str]:
+    """The scene goals' section (`envs.scene_goals`), beside the standard cases; [] when none were run."""
+    pol = s["policies"]
+    names = [n for n in pol if pol[n].get("scene_goals")]
+    if not names:
+        return []
+    p = s["preset_config"]
+
+    def cell(r: dict | None) -> str:
+        return "-" if r is None else f"{_pct(r['success'])} ({100 * r['ci95'][0]:.0f}-{100 * r['ci95'][1]:.0f}%)"
+
+    L = ["", "## Scene goals: the hand withdrawn, two changes in one goal", "",
+         f"The chosen checkpoints on scene goals (`docs/scene-goals.md`), unperturbed test cases: withdrawn-hand goals "
+         f"({p.get('withdrawn_episodes_per_task')} per task, the 15 tasks whose change persists without the hand: the "
+         "goal captured once the expert's arm is back at a rest pose, open) and compound goals "
+         f"({p.get('compound_test_cases')} cases: two tasks' changes, half of them with a light; a success when both "
+         "hold). Averages over tasks as in the standard table; intervals Wilson's 95% on the pooled episodes.", "",
+         "| policy | standard (18 tasks) | withdrawn hand (15 tasks) | compound | compound, no light | "
+         "compound, a light |", "|---|---|---|---|---|---|"]
+    for n in names:
+        g = pol[n]["scene_goals"]
+        w = g.get("withdrawn")
+        c = g.get("compound") or {}
+        std = {"success": pol[n]["average"], "ci95": pol[n]["ci95"]}
+        L.append(f"| {n} | {cell(std)} | {cell(None if w is None else {'success': w['average'], 'ci95': w['ci95']})}"
+                 f" | {cell(c.get('all'))} | {cell(c.get('without_lamp'))} | {cell(c.get('with_lamp'))} |")
+    withdrawn = [n for n in names if "withdrawn" in pol[n]["scene_goals"]]
+    if withdrawn:
+        tasks = list(pol[withdrawn[0]]["scene_goals"]["withdrawn"]["per_task"])
+        L += ["", "Withdrawn-hand goals per task (standard cases beside them):", "",
+              "| task | " + " | ".join(f"{n} withdrawn | {n} standard" for n in withdrawn) + " |",
+              "|---|" + "---|---|" * len(withdrawn)]
+        for t in tasks:
+            L.append(f"| {t} | " + " | ".join(
+                f"{_pct(pol[n]['scene_goals']['withdrawn']['per_task'].get(t))} | {_pct(pol[n]['per_task'].get(t))}"
+                for n in withdrawn) + " |")
+    return L
 
 
 def write_report(study, evals: dict, analysis: dict, sessions: list[float], command: str) -> dict:
