@@ -24,6 +24,7 @@ GRIPPER_HEADS = ("binary", "continuous")
 POLICY_NETWORKS = ("rnn", "mlp")
 LOSS_STEP_POSITIONS = ("uniform", "start")
 ROTATION_FEATURES = ("none", "replace", "append")
+GOAL_LIGHTS = ("default", "shown", "change")  # how the desk's lights reach the goal (`goal_lights`)
 
 
 LR_SCHEDULES = ("constant", "cosine")
@@ -123,6 +124,24 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     # ["ee_", "gripper_width", "joint"]: the hand). Their normalised goal values and goal - state differences are
     # zeroed, so the policy reads the task from what the goal changes on the desk, not from where the hand ended.
     goal_ignore: list[str] = field(default_factory=list)
+    # Scene goals (`docs/scene-goals.md`), each off by default. `goal_lights`: how the desk's lights reach a
+    # goal-conditioned policy: "default" (as `goal_ignore` says; the play recipe's None hides them), "shown" (never
+    # hidden by the default list: in the goal and in goal - state as every part) or "change" (shown, and their entries
+    # of goal - state are the light's change itself, -1, 0 or +1, instead of standardised: a toggle reads as one unit,
+    # the size of a hand's standardised offset, not the ~8 it is standardised). "change" needs goal_state_difference.
+    goal_lights: str = "default"
+    # Hindsight goals drawn after the window's end, when the hand has moved on: this share of the windows (by draw)
+    # take their goal up to `goal_delay_frames` frames (U{1..}) after the window's last frame, no later than the
+    # next object motion after it (the scene the goal shows is the window end's) nor the episode's end. The goal is
+    # then the window's last padded frame (`InMemoryWindows` writes it there; lerobot-lfp train's sampler only).
+    # 0: the window's last frame is the goal (the paper's).
+    goal_delay_frames: int = 0
+    goal_delay_share: float = 1.0
+    # While training, this share of the windows have the hand's entries of their goal (`goal_hand_names`, name
+    # prefixes of observation.state; their rotation features too) replaced with another window's start frame in the
+    # batch, so the goal's hand pose tells nothing and the policy must read the task from the scene. 0: off.
+    goal_hand_swap_share: float = 0.0
+    goal_hand_names: list[str] = field(default_factory=lambda: ["ee_", "gripper_width", "joint"])
     # The policy network: "rnn" (the paper's GRU over the window) or "mlp" (each step from its own inputs:
     # observation features, goal, plan; no memory), whose hidden widths are `policy_mlp_dims`.
     policy_network: str = "rnn"
@@ -254,6 +273,22 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
                              f"loss_step_position='uniform')")
         if not self.difference_scale_floor > 0:
             raise ValueError(f"difference_scale_floor must be > 0, got {self.difference_scale_floor}")
+        if self.goal_lights not in GOAL_LIGHTS:
+            raise ValueError(f"goal_lights {self.goal_lights!r} is not one of {GOAL_LIGHTS}")
+        if self.goal_lights == "change" and not self.goal_state_difference:
+            raise ValueError("goal_lights='change' gives the lights' change through the goal - state input, which "
+                             "goal_state_difference=False does not feed: set goal_state_difference=True")
+        if self.goal_lights != "default" and any(p.startswith("light") for p in self.goal_ignore or []):
+            raise ValueError(f"goal_lights={self.goal_lights!r} shows the lights, but goal_ignore={self.goal_ignore} "
+                             "hides them")
+        if self.goal_delay_frames < 0 or not 0.0 <= self.goal_delay_share <= 1.0:
+            raise ValueError(f"need goal_delay_frames >= 0 and goal_delay_share in [0, 1], got "
+                             f"{self.goal_delay_frames} and {self.goal_delay_share}")
+        if not 0.0 <= self.goal_hand_swap_share <= 1.0:
+            raise ValueError(f"goal_hand_swap_share must be in [0, 1], got {self.goal_hand_swap_share}")
+        if self.goal_hand_swap_share > 0 and not self.goal_hand_names:
+            raise ValueError(f"goal_hand_swap_share={self.goal_hand_swap_share} replaces the goal's hand entries, "
+                             "but goal_hand_names is empty")
         if self.standardise_goal_difference and not self.goal_state_difference:
             raise ValueError("standardise_goal_difference=True scales the goal - state input, which "
                              "goal_state_difference=False does not feed: set both True, or "

@@ -86,12 +86,13 @@ DESK_GOAL_IGNORE = ("light_",)
 
 def default_goal_ignore(config, dataset_meta=None) -> list[str]:
     """goal_ignore=None's list: the DESK_GOAL_IGNORE prefixes that name parts of observation.state (none when the
-    state's parts have no names)."""
+    state's parts have no names), less the lights where `goal_lights` shows them."""
     try:
         names = state_names(config, dataset_meta)
     except ValueError:
         return []
-    return [p for p in DESK_GOAL_IGNORE if any(n.startswith(p) for n in names)]
+    shown = ("light_",) if getattr(config, "goal_lights", "default") != "default" else ()
+    return [p for p in DESK_GOAL_IGNORE if p not in shown and any(n.startswith(p) for n in names)]
 
 
 def state_name_index(names: list[str], prefixes: list[str], field: str) -> Tensor:
