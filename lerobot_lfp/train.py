@@ -143,7 +143,9 @@ def make_window_dataset(cfg, holdout: float = 0.0, held_out: dict | None = None)
                                             episodes=episodes, seed=seed, window_frames=cfg.policy.window_frames,
                                             window_sampling=cfg.policy.window_sampling,
                                             short_window_share=cfg.policy.short_window_share,
-                                            short_kappa_high=cfg.policy.short_kappa_high)
+                                            short_kappa_high=cfg.policy.short_kappa_high,
+                                            goal_delay_frames=getattr(cfg.policy, "goal_delay_frames", 0),
+                                            goal_delay_share=getattr(cfg.policy, "goal_delay_share", 1.0))
 
     selected = None if cfg.dataset.episodes is None and not val_episodes else train_episodes
     windows = windows_of(selected, cfg.seed or 0)

@@ -102,3 +102,29 @@ def mix_short_windows(horizons: np.ndarray, share: float, short_cap: int, seed: 
         return horizons
     short = np.random.default_rng(seed).random(len(horizons)) < share
     return np.where(short, np.minimum(horizons, short_cap), horizons)
+
+
+def still_frames(state: np.ndarray, episode_from: Sequence[int], episode_to: Sequence[int],
+                 columns: np.ndarray, thresholds: np.ndarray) -> np.ndarray:
+    """(N,) int64: for each frame t, how many frames after it show the same scene: the largest d such that no object
+    moves from t to t + d and t + d lies in t's episode (0 while an object moves on from t, or at an episode's end).
+
+    What a delayed hindsight goal may take (`InMemoryWindows`' `goal_delay_frames`): a frame up to d after the
+    window's end shows the scene the window ended in, with the hand wherever play took it meanwhile.
+    """
+    out = np.zeros(len(state), dtype=np.int64)
+    for start, stop in zip(episode_from, episode_to, strict=True):
+        start, stop = int(start), int(stop)
+        moving = np.flatnonzero(moving_frames(state[start:stop], columns, thresholds))  # motion from i to i + 1
+        t = np.arange(stop - start)
+        k = np.searchsorted(moving, t)  # the first motion at or after t; none: the episode's last frame bounds it
+        bound = np.append(moving, stop - start - 1)  # past the last motion, the episode's last frame
+        still = bound[k] - t
+        out[start:stop] = still
+    return out
+
+
+def stream_still_frames(state: np.ndarray, episode_from: Sequence[int], episode_to: Sequence[int],
+                        state_names: Sequence[str]) -> np.ndarray:
+    """`still_frames` of raw (unnormalised) play whose state columns have these names."""
+    return still_frames(state, episode_from, episode_to, *object_thresholds(state_names))

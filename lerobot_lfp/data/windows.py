@@ -49,7 +49,12 @@ import torch
 from lerobot_lfp.data.cache_home import dataset_cache_dir
 from lerobot_lfp.data.camera_cache import load_or_build_image_cache, resolve_image_keys
 from lerobot_lfp.data.frames import ACTION_KEY, STATE_KEY, read_frames
-from lerobot_lfp.data.scene_changes import check_window_sampling, mix_short_windows, stream_horizons
+from lerobot_lfp.data.scene_changes import (
+    check_window_sampling,
+    mix_short_windows,
+    stream_horizons,
+    stream_still_frames,
+)
 from lerobot_lfp.data.window_hash import MASK, splitmix64, splitmix64_int, uniform01
 
 logger = logging.getLogger(__name__)
@@ -86,6 +91,9 @@ class InMemoryWindows(torch.utils.data.Dataset):
         root: Path | None = None,
         window_frames: int | None = None,
         max_kappa: np.ndarray | None = None,
+        still: np.ndarray | None = None,
+        goal_delay_frames: int = 0,
+        goal_delay_share: float = 1.0,
     ):
         super().__init__()
         kappa_low, kappa_high = _check_kappas(kappa_low, kappa_high)
@@ -162,6 +170,29 @@ class InMemoryWindows(torch.utils.data.Dataset):
         self.bounded = max_kappa is not None
         if self.bounded:
             self._init_bounded(np.asarray(max_kappa), ep_from, ep_to)
+        self._init_goal_delays(still, goal_delay_frames, goal_delay_share)
+
+    def _init_goal_delays(self, still: np.ndarray | None, frames: int, share: float) -> None:
+        """Delayed hindsight goals: `share` of the windows take their goal d ~ U{1..min(frames, still[end])} frames
+        after their last frame `end`, where `still[end]` (`scene_changes.still_frames`) is how long the scene stays
+        as it is after it; the goal goes into the window's last step, which must always be padding."""
+        if isinstance(frames, bool) or not isinstance(frames, (int, np.integer)) or frames < 0:
+            raise ValueError(f"goal_delay_frames must be an integer >= 0, got {frames!r}")
+        if not 0.0 <= share <= 1.0:
+            raise ValueError(f"goal_delay_share must be in [0, 1], got {share}")
+        self.goal_delay_frames, self.goal_delay_share = int(frames), float(share)
+        self.still = None
+        if not self.goal_delay_frames:
+            return
+        if self.window_frames <= self.kappa_max_feasible:
+            raise ValueError(f"goal_delay_frames={frames} puts the delayed goal in each window's last step, which "
+                             f"must be padding: need window_frames > kappa_high, got window_frames="
+                             f"{self.window_frames}, kappa_high={self.kappa_high}")
+        if still is None or np.shape(still) != (len(self.state),):
+            raise ValueError(f"goal_delay_frames={frames} needs `still`, one count per frame of how long the scene "
+                             f"stays still after it, shape ({len(self.state)},); got "
+                             f"{None if still is None else np.shape(still)}")
+        self.still = torch.as_tensor(np.asarray(still, dtype=np.int64))
 
     def _init_bounded(self, max_kappa: np.ndarray, ep_from: np.ndarray, ep_to: np.ndarray) -> None:
         """Per-frame kappa caps: a window starts at any frame with kappa_low frames left in its episode and
@@ -213,6 +244,8 @@ class InMemoryWindows(torch.utils.data.Dataset):
         window_sampling: str = "uniform",
         short_window_share: float = 0.0,
         short_kappa_high: int = 33,
+        goal_delay_frames: int = 0,
+        goal_delay_share: float = 1.0,
     ) -> InMemoryWindows:
         """Load a LeRobot v3.0 dataset stored at ``root`` (no network).
 
@@ -221,6 +254,8 @@ class InMemoryWindows(torch.utils.data.Dataset):
         ``window_sampling``: "uniform" (kappa ~ U{kappa_low..kappa_high}, the paper's) or "scene_change"
         (kappa bounded by the end of the first scene change after the start, `lerobot_lfp.data.scene_changes`);
         with scene-change windows, `short_window_share` of the start frames draw kappa up to `short_kappa_high` only.
+        ``goal_delay_frames`` > 0: `goal_delay_share` of the windows take a goal up to that many frames after their
+        end while no object moves (`scene_changes.still_frames`; needs the playground's object coordinates).
         """
         from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
 
@@ -260,6 +295,9 @@ class InMemoryWindows(torch.utils.data.Dataset):
             names = features[STATE_KEY].get("names") or []
             max_kappa = stream_horizons(state, ep_from, ep_to, names, kappa_low, kappa_high)
             max_kappa = mix_short_windows(max_kappa, short_window_share, short_kappa_high, seed)
+        still = None
+        if goal_delay_frames:
+            still = stream_still_frames(state, ep_from, ep_to, features[STATE_KEY].get("names") or [])
 
         images, paths = {}, {}
         t1 = time.perf_counter()
@@ -292,6 +330,9 @@ class InMemoryWindows(torch.utils.data.Dataset):
             root=root,
             window_frames=window_frames,
             max_kappa=max_kappa,
+            still=still,
+            goal_delay_frames=goal_delay_frames,
+            goal_delay_share=goal_delay_share,
         )
         ds.repo_id = repo_id
         ds.load_seconds = load_s
@@ -369,6 +410,27 @@ class InMemoryWindows(torch.utils.data.Dataset):
         ep, start = self._pairs_to_windows(kappa, r)
         return kappa, ep, start
 
+    def _hashed_delay_uniforms(self, indices: Sequence[int] | np.ndarray | torch.Tensor) -> torch.Tensor | None:
+        """(2, B) uniforms of items ``indices`` this epoch for their goal delays (share, length); None when off."""
+        if self.still is None:
+            return None
+        idx = np.asarray(indices, dtype=np.int64).reshape(-1)
+        idx = np.where(idx < 0, idx + len(self), idx).astype(np.uint64)
+        with np.errstate(over="ignore"):
+            key = splitmix64(splitmix64(np.array([self.seed & MASK], dtype=np.uint64)) ^ np.uint64(self.epoch & MASK))
+            h = splitmix64(key ^ idx)
+            u = np.stack([uniform01(splitmix64(h ^ np.uint64(0x3))), uniform01(splitmix64(h ^ np.uint64(0x4)))])
+        return torch.from_numpy(u)
+
+    def _goal_delays(self, last: torch.Tensor, u: torch.Tensor | None) -> torch.Tensor | None:
+        """(B,) frames from each window's last frame (global index `last`) to its goal: d ~ U{1..min(
+        goal_delay_frames, still[last])} for the windows with u[0] < goal_delay_share, else 0; None when off."""
+        if self.still is None or u is None:
+            return None
+        cap = self.still[last].clamp(max=self.goal_delay_frames)
+        delay = 1 + torch.minimum((u[1] * cap.double()).long(), (cap - 1).clamp(min=0))
+        return torch.where((u[0] < self.goal_delay_share) & (cap > 0), delay, torch.zeros_like(delay))
+
     def _draw_random(self, batch_size: int, generator: torch.Generator | None) -> tuple[torch.Tensor, ...]:
         if self.bounded:
             u = torch.rand(2, batch_size, dtype=torch.float64, generator=generator)
@@ -389,10 +451,16 @@ class InMemoryWindows(torch.utils.data.Dataset):
         with_images: bool,
         image_dtype: torch.dtype = torch.float32,
         reuse: dict | None = None,
+        delay_u: torch.Tensor | None = None,
     ) -> dict[str, Any]:
         first = self.episode_from[ep] + start  # global index of the window's first frame
         offsets = torch.minimum(self._steps.unsqueeze(0), (kappa - 1).unsqueeze(1))  # (B, T): pad = goal
         gidx = first.unsqueeze(1) + offsets
+        delay = self._goal_delays(first + kappa - 1, delay_u)
+        goal = None
+        if delay is not None:  # the last step (always padding) holds the delayed goal
+            goal = first + kappa - 1 + delay
+            gidx[:, -1] = goal
         pad = self._steps.unsqueeze(0) >= kappa.unsqueeze(1)
         gidx_np = gidx.numpy()
         batch: dict[str, Any] = {  # np.take: one gather per key, ~3x faster than torch indexing here
@@ -405,19 +473,23 @@ class InMemoryWindows(torch.utils.data.Dataset):
             "frame_index": start,
             "index": first,
         }
+        if delay is not None:
+            batch["goal_delay"] = delay
         if with_images:
             for key in self.image_keys:
                 buf = reuse.get(key) if reuse is not None else None
-                batch[key] = self._gather_images(key, first, kappa, image_dtype, buf)
+                batch[key] = self._gather_images(key, first, kappa, image_dtype, buf, goal)
                 batch[f"{key}_is_pad"] = pad.clone()
         task_idx = self.frame_task_index[first].tolist()
         batch["task"] = [self.tasks[t] for t in task_idx]
         return batch
 
     def _gather_images(
-        self, key: str, first: torch.Tensor, kappa: torch.Tensor, dtype: torch.dtype, buf: torch.Tensor | None = None
+        self, key: str, first: torch.Tensor, kappa: torch.Tensor, dtype: torch.dtype, buf: torch.Tensor | None = None,
+        goal: torch.Tensor | None = None,
     ) -> torch.Tensor:
-        """(B, T, 3, H, W): the kappa real frames read from the memmap, padded steps repeat the goal."""
+        """(B, T, 3, H, W): the kappa real frames read from the memmap, padded steps repeat the window's last frame;
+        with `goal` (B,) global indices, the last step is that frame (a delayed goal)."""
         arr = self._image_array(key)
         b, t = len(first), self.window_frames
         h, w = arr.shape[1], arr.shape[2]
@@ -438,6 +510,13 @@ class InMemoryWindows(torch.utils.data.Dataset):
                 np.copyto(out_np[j, :k], src, casting="unsafe")
             if k < t:
                 out_np[j, k:] = out_np[j, k - 1]
+            if goal is not None:
+                g = int(goal[j])
+                src = arr[g : g + 1].transpose(0, 3, 1, 2)
+                if dtype.is_floating_point:
+                    np.divide(src, out_np.dtype.type(255), out=out_np[j, t - 1 :], casting="unsafe")
+                else:
+                    np.copyto(out_np[j, t - 1 :], src, casting="unsafe")
         return out
 
     def _image_array(self, key: str) -> np.ndarray:
@@ -450,7 +529,7 @@ class InMemoryWindows(torch.utils.data.Dataset):
     def get_batch(self, indices: Sequence[int] | np.ndarray | torch.Tensor, *, with_images: bool = True) -> dict:
         """Items ``indices`` stacked (the same windows as ``[self[i] for i in indices]``), vectorised."""
         kappa, ep, start = self.draw(indices)
-        return self._gather(kappa, ep, start, with_images=with_images)
+        return self._gather(kappa, ep, start, with_images=with_images, delay_u=self._hashed_delay_uniforms(indices))
 
     def sample_batch(
         self,
@@ -474,7 +553,10 @@ class InMemoryWindows(torch.utils.data.Dataset):
         if image_dtype not in (torch.float32, torch.float16, torch.float64, torch.uint8):
             raise ValueError(f"image_dtype must be torch.float32, float16, float64 or uint8, got {image_dtype}")
         kappa, ep, start = self._draw_random(int(batch_size), generator)
-        return self._gather(kappa, ep, start, with_images=with_images, image_dtype=image_dtype, reuse=out)
+        delay_u = (torch.rand(2, int(batch_size), dtype=torch.float64, generator=generator)
+                   if self.still is not None else None)
+        return self._gather(kappa, ep, start, with_images=with_images, image_dtype=image_dtype, reuse=out,
+                            delay_u=delay_u)
 
     def _draw_one(self, i: int) -> tuple[int, int, int]:
         """``draw([i])`` in plain Python integers (the same numbers, ~10x less overhead per item)."""
@@ -498,6 +580,9 @@ class InMemoryWindows(torch.utils.data.Dataset):
         return self.kappa_low + row, ep, r - cum[ep]
 
     def __getitem__(self, i: int) -> dict[str, Any]:
+        if self.still is not None:  # delayed goals: the vectorised path's window, as one item
+            batch = self.get_batch([int(i)])
+            return {key: value[0] for key, value in batch.items()}
         kappa, ep, start = self._draw_one(int(i))
         first = int(self._ep_from_list[ep]) + start
         gidx = self._offsets[kappa - self.kappa_low] + first

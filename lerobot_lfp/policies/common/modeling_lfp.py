@@ -39,7 +39,12 @@ from lerobot_lfp.policies.common.logistic_mixture import (
     sample,
 )
 from lerobot_lfp.policies.common.processor_lfp import EE_POSE
-from lerobot_lfp.policies.common.state_names import default_goal_ignore, policy_state_names, state_name_index
+from lerobot_lfp.policies.common.state_names import (
+    LIGHT_PREFIXES,
+    default_goal_ignore,
+    policy_state_names,
+    state_name_index,
+)
 from lerobot_lfp.policies.common.task_index import task_indices
 
 
@@ -137,6 +142,7 @@ class GaussianFromFeatures(nn.Module):
         return mu, log_std.clamp(self.min_log_std, self.max_log_std)
 
 
+LIGHT_CHANGE_THRESHOLD = 1.0  # normalised units: a light's toggle is 1/std >= 2, no toggle exactly 0
 STANDARD_CODEC_SCALE = 4.0  # relative_targets="standard": raw offsets, clamped only past 4 m / 4 rad
 
 
@@ -296,10 +302,32 @@ class LfpPolicy(PreTrainedPolicy):
             keep = torch.ones(config.state_dim)
             keep[hidden] = 0.0
         self.register_buffer("goal_keep", keep, persistent=False)
+        self._init_scene_goals(config, dataset_meta)
         self.standard_targets = config.relative_targets == "standard"
         if self.standard_targets:  # each dimension's RMS next-action offset, set by the first training batch
             self.register_buffer("target_scale", torch.zeros(self.net.codec.continuous_dim))
         self.reset()
+
+    def _init_scene_goals(self, config: LfpConfig, dataset_meta) -> None:
+        """Masks over the state the policy sees for the scene-goal fields (`docs/scene-goals.md`): `goal_hand`, the
+        parts `goal_hand_swap_share` replaces, and `light_change`, the lights whose goal - state `goal_lights="change"`
+        gives as their change (-1, 0, +1); None where off."""
+        scene_fields = config.goal_lights != "default" or config.goal_delay_frames or config.goal_hand_swap_share
+        if scene_fields and not (self.use_goal or self.use_plan):
+            raise ValueError(f"goal_lights={config.goal_lights!r}, goal_delay_frames={config.goal_delay_frames} and "
+                             f"goal_hand_swap_share={config.goal_hand_swap_share} shape the goal, which {self.name} "
+                             "has not: leave them at their defaults")
+        hand = lights = None
+        if config.goal_hand_swap_share > 0 or config.goal_lights == "change":
+            names = policy_state_names(config, dataset_meta)
+            if config.goal_hand_swap_share > 0:
+                hand = torch.zeros(config.state_dim, dtype=torch.bool)
+                hand[state_name_index(names, list(config.goal_hand_names), "goal_hand_names")] = True
+            if config.goal_lights == "change":
+                lights = torch.zeros(config.state_dim, dtype=torch.bool)
+                lights[state_name_index(names, list(LIGHT_PREFIXES), "goal_lights='change' (the lights)")] = True
+        self.register_buffer("goal_hand", hand, persistent=False)
+        self.register_buffer("light_change", lights, persistent=False)
 
     # ----- LeRobot API -----------------------------------------------------------------------------
     def get_optim_params(self) -> dict:
@@ -362,17 +390,19 @@ class LfpPolicy(PreTrainedPolicy):
         steps = loss_steps(mask, cfg.loss_steps, cfg.loss_step_position) if drawn else None  # (B, n), or every step
         images = self._images(batch)
         stride = getattr(cfg, "recognition_stride", 1)
-        goal_state = self._seen_goal(gather_frame(state, kappa - 1))
+        goal_at = self._goal_index(valid, kappa)
+        goal_frame, swapped = self._swap_goal_hand(gather_frame(state, goal_at), state)
+        goal_state = self._seen_goal(goal_frame)
         if steps is None:
             step_state = state
             features = self.net.encode(state, images)
-            goal = (gather_frame(features, kappa - 1) if self.goal_keep is None
-                    else self.net.encode(goal_state, gather_images(images, kappa - 1)))
+            goal = (gather_frame(features, goal_at) if self.goal_keep is None and not swapped
+                    else self.net.encode(goal_state, gather_images(images, goal_at)))
             recognized = features[:, ::stride]
         else:  # encode only what is used: the drawn steps, the goal, and for the plan every stride-th frame
             step_state = gather_steps(state, steps)
             features = self.net.encode(step_state, {key: gather_steps(v, steps) for key, v in images.items()})
-            goal = (self.net.encode(goal_state, gather_images(images, kappa - 1))
+            goal = (self.net.encode(goal_state, gather_images(images, goal_at))
                     if self.use_goal or self.use_plan else None)
             recognized = (self.net.encode(state[:, ::stride], {key: v[:, ::stride] for key, v in images.items()})
                           if self.use_plan else None)
@@ -391,7 +421,7 @@ class LfpPolicy(PreTrainedPolicy):
             mask = torch.ones_like(steps, dtype=torch.bool)
         difference = None
         if self.net.use_difference:
-            difference = self._seen_goal(gather_frame(state, kappa - 1)[:, None] - step_state)
+            difference = self._seen_goal(goal_frame[:, None] - step_state)
             if cfg.standardise_goal_difference:
                 if self.training:  # over the trained steps with goals a short stretch of play ahead
                     at = torch.arange(k, device=state.device).expand(b, -1) if steps is None else steps
@@ -585,9 +615,33 @@ class LfpPolicy(PreTrainedPolicy):
         return goal if self.goal_keep is None else goal * self.goal_keep
 
     def _difference(self, difference: Tensor) -> Tensor:
-        if not self.config.standardise_goal_difference:
-            return difference
-        return difference / fitted(self.difference_scale, "difference_scale", "standardise_goal_difference")
+        scaled = difference
+        if self.config.standardise_goal_difference:
+            scaled = difference / fitted(self.difference_scale, "difference_scale", "standardise_goal_difference")
+        if self.light_change is None:
+            return scaled
+        # goal_lights="change": a light is 0 or 1, so its normalised change is 0 or +-1/std (std <= 0.5): its sign
+        change = torch.sign(difference) * (difference.abs() > LIGHT_CHANGE_THRESHOLD)
+        return torch.where(self.light_change, change, scaled)
+
+    def _goal_index(self, valid: Tensor, kappa: Tensor) -> Tensor:
+        """(B,) each window's goal frame: its last real frame kappa - 1, or with `goal_delay_frames` the window's
+        last step where that is padding (the sampler writes a delayed goal there; otherwise it repeats kappa - 1)."""
+        if not self.config.goal_delay_frames:
+            return kappa - 1
+        last = valid.shape[1] - 1
+        return torch.where(valid[:, -1], kappa - 1, torch.full_like(kappa, last))
+
+    def _swap_goal_hand(self, goal: Tensor, state: Tensor) -> tuple[Tensor, bool]:
+        """While training, `goal_hand_swap_share` of the goals (B, D) take their hand parts from another window's
+        first frame in the batch (the next row's), so the goal's hand pose tells nothing of the task. (goal, whether
+        any row changed)."""
+        share = self.config.goal_hand_swap_share
+        if not self.training or share <= 0 or self.goal_hand is None:
+            return goal, False
+        rows = torch.rand(goal.shape[0], device=goal.device) < share
+        donor = state[:, 0].roll(1, dims=0)
+        return torch.where(rows[:, None] & self.goal_hand, donor, goal), bool(rows.any())
 
     def _target_scale(self) -> Tensor:
         return fitted(self.target_scale, "target_scale", "relative_targets='standard'")

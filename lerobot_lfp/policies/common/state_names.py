@@ -82,6 +82,7 @@ def policy_state_names(config, dataset_meta=None) -> list[str]:
 # What goal_ignore=None hides (the play policies' default): the desk's lights, whose toggles dwarf the goal - state
 # input (PlayRecipeConfig.goal_ignore).
 DESK_GOAL_IGNORE = ("light_",)
+LIGHT_PREFIXES = ("light_",)  # the desk's lights (`goal_lights`)
 
 
 def default_goal_ignore(config, dataset_meta=None) -> list[str]:
@@ -91,7 +92,7 @@ def default_goal_ignore(config, dataset_meta=None) -> list[str]:
         names = state_names(config, dataset_meta)
     except ValueError:
         return []
-    shown = ("light_",) if getattr(config, "goal_lights", "default") != "default" else ()
+    shown = LIGHT_PREFIXES if getattr(config, "goal_lights", "default") != "default" else ()
     return [p for p in DESK_GOAL_IGNORE if p not in shown and any(n.startswith(p) for n in names)]
 
 
