@@ -32,7 +32,8 @@ def main() -> None:
     lerobot_lfp.register()
     loaded = load_policy(args.checkpoint)
     out: dict = {"checkpoint": args.checkpoint, "split": args.split}
-    for goals, n in (("standard", args.standard), ("withdrawn", args.withdrawn), ("compound", args.compound)):
+    # the scene goals first: a run cut short keeps them
+    for goals, n in (("withdrawn", args.withdrawn), ("compound", args.compound), ("standard", args.standard)):
         if n < 1:
             continue
         t0 = time.time()
