@@ -94,18 +94,21 @@ def pixel_proprio_index(config, dataset_meta=None) -> Tensor:
 # What goal_ignore=None hides (the play policies' default): the desk's lights, whose toggles dwarf the goal - state
 # input (PlayRecipeConfig.goal_ignore).
 DESK_GOAL_IGNORE = ("light_",)
+LIGHT_PREFIXES = ("light_",)  # the desk's lights (`goal_lights`)
 
 
 def default_goal_ignore(config, dataset_meta=None) -> list[str]:
     """goal_ignore=None's list: the DESK_GOAL_IGNORE prefixes that name parts of observation.state (none when the
-    state's parts have no names)."""
-    if getattr(config, "uses_vision", False):  # a pixel policy's state has no lights to hide
+    state's parts have no names), less the lights where `goal_lights` shows them; none for a pixel policy, whose
+    state has no lights to hide (they are in its goal images)."""
+    if getattr(config, "uses_vision", False):
         return []
     try:
         names = state_names(config, dataset_meta)
     except ValueError:
         return []
-    return [p for p in DESK_GOAL_IGNORE if any(n.startswith(p) for n in names)]
+    shown = LIGHT_PREFIXES if getattr(config, "goal_lights", "default") != "default" else ()
+    return [p for p in DESK_GOAL_IGNORE if p not in shown and any(n.startswith(p) for n in names)]
 
 
 def state_name_index(names: list[str], prefixes: list[str], field: str) -> Tensor:
