@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed
 export HF_HUB_OFFLINE := 1
 export MUJOCO_GL ?= egl
 
-.PHONY: install demo test test-lerobot-0.6 lint bench bench-learning recipe reproduce clean
+.PHONY: install demo test test-fast test-lerobot-0.6 test-cross-version lint bench bench-learning recipe reproduce clean
 PRESET ?= smoke
 
 install: $(STAMP)
@@ -22,14 +22,38 @@ demo: $(STAMP)
 	$(BIN)/lerobot-lfp collect play --minutes 2 --episode-minutes 1 --seed 0 --root outputs/demo/play --resume
 	$(BIN)/lerobot-lfp render --out outputs/demo
 
-test: $(STAMP)
-	$(BIN)/python -m pytest -q
+# The test tiers (docs/development.md). Each runs in TEST_WORKERS pytest-xdist workers, a test file per worker
+# (its module fixtures built once), and fails every test still to start once it is past its deadline (seconds):
+#   test-fast  every unit and in-process test (no console scripts, not slow): at most 5 min on 2 cores
+#   test       the whole suite on the installed LeRobot: at most 20 min on 2 cores
+TEST_WORKERS ?= 2
+FAST_DEADLINE ?= 480
+TEST_DEADLINE ?= 1800
+PYTEST_ARGS ?=
+XDIST = -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
+# Files in this order, each to the next free worker: tests/test_study.py first (the smoke study is the longest
+# test), then a short file (a worker holds its next file while it runs the current one), then the rest. pytest
+# keeps the order of the files it is given; a folder after a file would sort the file back in its place.
+FIRST_FILES = tests/test_study.py tests/test_configs.py
+TEST_FILES = $(FIRST_FILES) $(filter-out $(FIRST_FILES),$(sort $(wildcard tests/test_*.py)))
 
-# The same suite against LeRobot 0.6.x on Python 3.13, in a Debian 13 root that .ci/lerobot-0.6.sh builds once
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -q $(XDIST) -m "not e2e and not slow" --deadline=$(FAST_DEADLINE) $(PYTEST_ARGS)
+
+test: $(STAMP)
+	$(BIN)/python -m pytest -q $(XDIST) --deadline=$(TEST_DEADLINE) $(PYTEST_ARGS) $(TEST_FILES)
+
+# The suite against LeRobot 0.6.x on Python 3.13, in a Debian 13 root that .ci/lerobot-0.6.sh builds once
 # (debootstrap, then pip; cached in ~/.cache/lerobot_lfp/lerobot-0.6). Needs root: chroot and bind mounts.
-# PYTEST_ARGS picks tests or their order (.ci/run starts with tests/test_study.py).
+# The whole smoke study runs in `make test`; here its version-sensitive jobs only (`-m "not study_whole"`).
 test-lerobot-0.6:
-	.ci/lerobot-0.6.sh python -m pytest -q $(PYTEST_ARGS)
+	.ci/lerobot-0.6.sh python -m pytest -q $(XDIST) -m "not study_whole" --deadline=$(TEST_DEADLINE) \
+		$(PYTEST_ARGS) $(TEST_FILES)
+
+# Data and checkpoints written under one LeRobot and read under the other, and one checkpoint's actions on the same
+# observation under both (tests/test_cross_version.py; needs the 0.6 root, so root). Skipped in the two suites.
+test-cross-version: $(STAMP)
+	LFP_CROSS_VERSION=1 $(BIN)/python -m pytest -q --deadline=$(TEST_DEADLINE) $(PYTEST_ARGS) tests/test_cross_version.py
 
 lint: $(STAMP)
 	$(BIN)/ruff check lerobot_lfp lerobot_policy_lfp tests benchmarks

@@ -1,4 +1,5 @@
-"""Shared test set-up: offline Hub, headless GL, the repo's own venv binaries."""
+"""Shared test set-up: offline Hub, headless GL, one thread per process, the repo's own venv binaries, the test
+tiers (markers `e2e` and `slow`, see docs/development.md), the suite's deadline, and the datasets the tests share."""
 
 import atexit
 import os
@@ -9,8 +10,14 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
+# One thread per process, this one and every subprocess it starts (they inherit the environment): the suite runs
+# two pytest workers (and the study two lanes) on 2 cores, where a process with a thread per core oversubscribes them.
+THREAD_CAPS = {name: "1" for name in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS",
+                                      "NUMEXPR_NUM_THREADS", "VECLIB_MAXIMUM_THREADS")}
+os.environ.update(THREAD_CAPS)
 os.environ.setdefault("HF_HUB_OFFLINE", "1")
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", "egl")
@@ -27,6 +34,47 @@ torch.set_num_threads(1)
 BIN = Path(sys.executable).parent
 
 
+# ----- tiers and the deadline ----------------------------------------------------------------------------------
+# `make test-fast` is `-m "not e2e and not slow"`. A test that asks for `bin_dir` runs the console scripts
+# (lerobot-lfp, lerobot-train, lerobot-eval), so it is marked e2e here without a decorator; a test that starts them
+# another way carries @pytest.mark.e2e itself.
+E2E_FIXTURES = {"bin_dir"}
+
+
+def pytest_addoption(parser) -> None:
+    parser.addoption("--deadline", type=float, default=float(os.environ.get("LFP_TEST_DEADLINE", 0) or 0),
+                     metavar="SECONDS", help="fail every test that starts later than SECONDS after the run began, "
+                     "with a message that says so (0: none; default $LFP_TEST_DEADLINE)")
+
+
+def pytest_configure(config) -> None:
+    # The run's start, shared with pytest-xdist's workers through the environment they inherit.
+    os.environ.setdefault("LFP_TEST_RUN_START", repr(time.time()))
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    for item in items:
+        if E2E_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.e2e)
+    # The whole smoke study holds every job of its version-sensitive subset: where both are selected, only the
+    # whole runs (the subset is for the other LeRobot's suite, `-m "not study_whole"`).
+    if any(item.get_closest_marker("study_whole") for item in items):
+        subset = [item for item in items if item.get_closest_marker("study_subset")]
+        if subset:
+            config.hook.pytest_deselected(items=subset)
+            items[:] = [item for item in items if not item.get_closest_marker("study_subset")]
+
+
+def pytest_runtest_setup(item) -> None:
+    deadline = item.config.getoption("--deadline")
+    if deadline:
+        elapsed = time.time() - float(os.environ["LFP_TEST_RUN_START"])
+        if elapsed > deadline:
+            pytest.fail(f"not run: the suite is past its deadline of {deadline:.0f} s ({elapsed:.0f} s since it "
+                        f"began); see the slowest tests (--durations) and docs/development.md for the tiers' "
+                        f"budgets", pytrace=False)
+
+
 @pytest.fixture(scope="session")
 def bin_dir() -> Path:
     """Directory of the console scripts (lerobot-lfp, lerobot-eval) of the running interpreter."""
@@ -38,6 +86,7 @@ def subprocess_env() -> dict:
     env = dict(os.environ)
     env["HF_HUB_OFFLINE"] = "1"
     env["MUJOCO_GL"] = "egl"
+    env.update(THREAD_CAPS)
     env["PATH"] = f"{BIN}{os.pathsep}{env.get('PATH', '')}"
     return env
 
@@ -85,7 +134,7 @@ def run_bounded(cmd: list[str], env: dict, timeout: float) -> subprocess.Complet
     grandchild or a stuck child gave no trace at all: CI once sat in an image collection until its 90 minutes ran
     out."""
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**env, "PYTHONFAULTHANDLER": "1"}, start_new_session=True)
+                            env={**env, **THREAD_CAPS, "PYTHONFAULTHANDLER": "1"}, start_new_session=True)
     try:
         out, err = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
@@ -110,22 +159,58 @@ def collect_play(bin_dir: Path, env: dict, root: Path, *args: str) -> None:
     assert proc.returncode == 0, proc.stderr[-2000:]
 
 
+def built_once(tmp_path_factory, name: str, build: Callable[[Path], None]) -> Path:
+    """`name`'s folder, built by `build(folder)` once per test run: under pytest-xdist the first worker to ask
+    builds it (the others wait on a file lock) and all of them read the same files. Tests treat it as read-only."""
+    from filelock import FileLock
+
+    base = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        base = base.parent  # the workers' basetemps are siblings under the run's
+    folder = base / "shared" / name
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    with FileLock(str(folder) + ".lock"):
+        if not (folder.parent / f"{name}.built").exists():
+            shutil.rmtree(folder, ignore_errors=True)
+            build(folder)
+            (folder.parent / f"{name}.built").touch()
+    return folder
+
+
 @pytest.fixture(scope="session")
 def play_root(tmp_path_factory, bin_dir, subprocess_env) -> Path:
     """One minute of play in four unequal episodes (540, 540, 540, 180 frames), state only."""
-    root = tmp_path_factory.mktemp("windows") / "play"
-    collect_play(bin_dir, subprocess_env, root, "--minutes", "1", "--episode-minutes", "0.3", "--seed", "1",
-                 "--repo-id", "test/play", "--no-images")
-    return root
+    return built_once(tmp_path_factory, "play", lambda root: collect_play(
+        bin_dir, subprocess_env, root, "--minutes", "1", "--episode-minutes", "0.3", "--seed", "1",
+        "--repo-id", "test/play", "--no-images"))
 
 
 @pytest.fixture(scope="session")
 def image_root(tmp_path_factory, bin_dir, subprocess_env) -> Path:
-    root = tmp_path_factory.mktemp("windows_img") / "play"
     # One process: the pool with cameras is tested in test_collect.py; here it hung twice in CI (see run_bounded).
-    collect_play(bin_dir, subprocess_env, root, "--minutes", "0.2", "--episode-minutes", "0.1", "--seed", "2",
-                 "--repo-id", "test/img", "--image-size", "32", "--workers", "1")
-    return root
+    return built_once(tmp_path_factory, "play_img", lambda root: collect_play(
+        bin_dir, subprocess_env, root, "--minutes", "0.2", "--episode-minutes", "0.1", "--seed", "2",
+        "--repo-id", "test/img", "--image-size", "32", "--workers", "1"))
+
+
+@pytest.fixture(scope="session")
+def small_play(tmp_path_factory) -> Path:
+    """Half a minute of state-only play in two episodes of 450 frames, repo id t/play."""
+    from lerobot_lfp.data.collect import collect, play_specs
+
+    return built_once(tmp_path_factory, "small_play", lambda root: collect(
+        play_specs(0.5, seed=1, episode_minutes=0.25, cameras=(), image_size=32), root, "t/play", workers=1,
+        progress=False))
+
+
+@pytest.fixture(scope="session")
+def small_demos(tmp_path_factory) -> Path:
+    """Two state-only expert demos each of push_red_button and open_drawer, repo id t/demos."""
+    from lerobot_lfp.data.collect import collect, demo_specs
+
+    return built_once(tmp_path_factory, "small_demos", lambda root: collect(
+        demo_specs(["push_red_button", "open_drawer"], 2, seed=0, cameras=(), image_size=32), root, "t/demos",
+        workers=1, progress=False))
 
 
 def save_untrained_policy(kind: str, dataset_root: Path, repo_id: str, out: Path, **fields) -> Path:

@@ -1,8 +1,8 @@
 """Data and checkpoints cross between the two LeRobots: written or trained under 0.4.4 (this venv) and read,
 trained on or evaluated under 0.6.x (the Debian 13 root of `.ci/lerobot-0.6.sh`), and the reverse.
 
-Runs where that root is built: `.ci/run` builds it first and sets LFP_CROSS_VERSION=1, and then a missing root
-fails this test rather than skipping it. Elsewhere (and inside the 0.6 root itself) it is skipped.
+Runs with LFP_CROSS_VERSION=1 only (`make test-cross-version`, which `.ci/run` runs after the 0.6 suite), and then a
+missing root fails it rather than skipping it; the two suites skip it (inside the 0.6 root it cannot run).
 """
 
 import json
@@ -19,15 +19,11 @@ RUNNER = REPO / ".ci" / "lerobot-0.6.sh"
 WANTED = os.environ.get("LFP_CROSS_VERSION") == "1"
 
 
-def _root_built() -> bool:
-    cache = Path(os.environ.get("LEROBOT06_CACHE", Path.home() / ".cache" / "lerobot_lfp" / "lerobot-0.6"))
-    return (cache / "root" / "usr" / "bin" / "python3.13").exists()
-
-
 pytestmark = [
     pytest.mark.slow,
+    pytest.mark.e2e,
     pytest.mark.skipif(sys.version_info >= (3, 12), reason="runs from the 0.4.4 side (Python 3.11)"),
-    pytest.mark.skipif(not WANTED and not _root_built(), reason="the LeRobot 0.6 root is not built here"),
+    pytest.mark.skipif(not WANTED, reason="the cross-version test: `make test-cross-version` (LFP_CROSS_VERSION=1)"),
 ]
 
 TRAIN = ["--policy.type=gcbc", "--policy.device=cpu", "--policy.push_to_hub=false", "--steps=20", "--batch_size=4",

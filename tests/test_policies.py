@@ -14,7 +14,6 @@ from lerobot.configs.policies import PreTrainedConfig  # noqa: E402
 from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
 from lerobot.policies.factory import make_policy, make_pre_post_processors  # noqa: E402
 
-from lerobot_lfp.data.collect import collect, demo_specs, play_specs  # noqa: E402
 from lerobot_lfp.policies.common.modeling_lfp import diagonal_gaussian_kl  # noqa: E402
 
 TINY = dict(state_hidden_dims=[32], state_embedding_dim=16, rnn_hidden_dim=32, rnn_layers=1, num_mixtures=3,
@@ -22,19 +21,14 @@ TINY = dict(state_hidden_dims=[32], state_embedding_dim=16, rnn_hidden_dim=32, r
 
 
 @pytest.fixture(scope="module")
-def play_root(tmp_path_factory):
-    root = tmp_path_factory.mktemp("pol") / "play"
-    collect(play_specs(0.5, seed=1, episode_minutes=0.25, cameras=(), image_size=32), root, "t/play", workers=1,
-            progress=False)
-    return root
+def play_root(small_play):
+    """This module's play: the shared half minute (conftest's small_play), not conftest's minute of play_root."""
+    return small_play
 
 
 @pytest.fixture(scope="module")
-def demo_root(tmp_path_factory):
-    root = tmp_path_factory.mktemp("pol") / "demos"
-    collect(demo_specs(["push_red_button", "open_drawer"], 2, seed=0, cameras=(), image_size=32), root, "t/demos",
-            workers=1, progress=False)
-    return root
+def demo_root(small_demos):
+    return small_demos
 
 
 def _policy(kind: str, root, repo_id: str, **overrides):

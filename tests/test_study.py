@@ -6,11 +6,14 @@ import subprocess
 
 import numpy as np
 import pytest
+from conftest import run_bounded
 from PIL import Image
 
 from lerobot_lfp.envs.scene import STATE_NAMES
 from lerobot_lfp.envs.tasks import TASKS
 from lerobot_lfp.study.coverage import cells, compare, coverage_curve
+from lerobot_lfp.study.jobs import with_dependencies
+from lerobot_lfp.study.pipeline import Study
 from lerobot_lfp.study.presets import PRESETS, get_preset
 
 FIGURES = ("success_per_task.png", "perturbation.png", "ablation.png", "latent_tsne.png", "coverage.png",
@@ -28,6 +31,7 @@ def smoke(tmp_path_factory, bin_dir, subprocess_env):
     return base, cmd, r
 
 
+@pytest.mark.study_whole
 def test_smoke_preset_writes_every_artefact(smoke):
     base, _, _ = smoke
     out = base / "results"
@@ -94,6 +98,7 @@ def test_smoke_preset_writes_every_artefact(smoke):
     assert cfg["task"] == "open_drawer"
 
 
+@pytest.mark.study_whole
 def test_rerunning_a_finished_study_reuses_its_work(smoke, subprocess_env):
     base, cmd, _ = smoke
     before = json.loads((base / "results" / "summary.json").read_text())
@@ -106,6 +111,7 @@ def test_rerunning_a_finished_study_reuses_its_work(smoke, subprocess_env):
     assert f"Measured by {len(after['wall_time_sessions_s'])} runs" in (base / "results" / "README.md").read_text()
 
 
+@pytest.mark.study_whole
 def test_report_only_rewrites_the_report_from_finished_jobs(smoke, subprocess_env):
     base, cmd, _ = smoke
     out = base / "results"
@@ -126,6 +132,7 @@ def test_report_only_rewrites_the_report_from_finished_jobs(smoke, subprocess_en
     (out / "NOTES.md").unlink()
 
 
+@pytest.mark.study_whole
 def test_the_analysis_is_redone_after_lmp_is_evaluated_again(smoke):
     """analysis.json (coverage, lmp's latent map) is reused while it is newer than lmp's evaluation; a rerun of lmp's
     jobs in the same work dir (a new checkpoint picked) makes it map the latents again."""
@@ -146,6 +153,37 @@ def test_the_analysis_is_redone_after_lmp_is_evaluated_again(smoke):
     redone = analyse(study)
     assert "marker" not in redone and "marker" not in json.loads(cache.read_text())
     assert redone["latents"]["checkpoint"] == json.loads(lmp_eval.read_text())[0]["checkpoint"]
+
+
+# The smoke study's jobs that lean on LeRobot's API where 0.4.4 and 0.6 differ (lerobot_compat.py): play and demos
+# written as LeRobotDatasets, `lerobot-lfp train` on lerobot-train's loop (lmp, mtbc, mpc, and a bc on the episodes
+# of its task), checkpoints loaded and evaluated on the playground env (eval_job), chains with a rerun recording,
+# goal classifiers fitted from a checkpoint. The other LeRobot's suite runs these instead of the whole study.
+SUBSET = ["chains_lmp", "eval_mtbc", "eval_mpc_classifier", "train_bc_open_drawer"]
+
+
+@pytest.mark.study_subset
+def test_the_version_sensitive_jobs_of_the_smoke_study(tmp_path, bin_dir, subprocess_env):
+    work = tmp_path / "work"
+    cmd = [str(bin_dir / "lerobot-lfp"), "reproduce", "--preset", "smoke", "--out", str(tmp_path / "results"),
+           "--work", str(work), "--only", *SUBSET]
+    r = run_bounded(cmd, subprocess_env, timeout=1800)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert sorted(p.stem for p in (work / "markers").glob("*.done")) == sorted(
+        j.name for j in with_dependencies(Study(get_preset("smoke"), work, tmp_path / "results").jobs(), SUBSET))
+    assert not (tmp_path / "results" / "summary.json").exists()  # --only writes no report
+    for name in ("lmp", "mtbc", "mpc_classifier"):
+        ev = json.loads((work / "eval" / f"{name}.json").read_text())[0]
+        per_task = ev["test"]["0.00"]["report"]["per_task"]
+        assert list(per_task) == list(TASKS) and all(0 <= v <= 1 for v in per_task.values()), name
+    assert json.loads((work / "eval" / "lmp.json").read_text())[0]["validation"]  # chosen on validation
+    assert json.loads((work / "eval" / "mpc_classifier.json").read_text())[0]["planning_ms_per_step"] > 0
+    chains = json.loads((work / "eval" / "chains_lmp.json").read_text())["chains"]
+    assert chains["chains"] == 2 and len(chains["lengths"]) == 2 * chains["rng_streams"]
+    assert all(0 <= n <= 5 for n in chains["lengths"])
+    assert (work / "videos" / "chains_lmp.rrd").stat().st_size > 0
+    bc = work / "train" / "bc_open_drawer" / "checkpoints" / "last" / "pretrained_model" / "config.json"
+    assert json.loads(bc.read_text())["task"] == "open_drawer"
 
 
 def test_sigterm_stops_the_study_with_its_jobs(tmp_path, bin_dir, subprocess_env):

@@ -10,7 +10,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lerobot_lfp.data.collect import collect, demo_specs, play_specs
 from lerobot_lfp.lerobot_compat import eval_freq_arg
 
 TINY = ["--policy.rnn_hidden_dim=32", "--policy.rnn_layers=1", "--policy.state_hidden_dims=[32]",
@@ -18,12 +17,11 @@ TINY = ["--policy.rnn_hidden_dim=32", "--policy.rnn_layers=1", "--policy.state_h
 
 
 @pytest.fixture(scope="module")
-def datasets(tmp_path_factory):
+def datasets(small_play, small_demos, tmp_path_factory) -> Path:
+    """A folder with the shared play (`play`, t/play) and demos (`demos`, t/demos), linked."""
     base = tmp_path_factory.mktemp("train")
-    collect(play_specs(0.5, seed=2, episode_minutes=0.25, cameras=(), image_size=32), base / "play", "t/play",
-            workers=1, progress=False)
-    collect(demo_specs(["push_green_button", "close_drawer"], 2, seed=1, cameras=(), image_size=32), base / "demos",
-            "t/demos", workers=1, progress=False)
+    (base / "play").symlink_to(small_play, target_is_directory=True)
+    (base / "demos").symlink_to(small_demos, target_is_directory=True)
     return base
 
 
