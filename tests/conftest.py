@@ -153,15 +153,10 @@ def run_bounded(cmd: list[str], env: dict, timeout: float) -> subprocess.Complet
     return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
 
 
-def collect_play(bin_dir: Path, env: dict, root: Path, *args: str) -> None:
-    cmd = [str(bin_dir / "lerobot-lfp"), "collect", "play", "--root", str(root), "--no-progress", *args]
-    proc = run_bounded(cmd, env, timeout=300)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-
-
 def built_once(tmp_path_factory, name: str, build: Callable[[Path], None]) -> Path:
     """`name`'s folder, built by `build(folder)` once per test run: under pytest-xdist the first worker to ask
-    builds it (the others wait on a file lock) and all of them read the same files. Tests treat it as read-only."""
+    builds it (the others wait on a file lock) and all of them read the same files. Tests treat it as read-only
+    (one that writes into a dataset copies it first)."""
     from filelock import FileLock
 
     base = tmp_path_factory.getbasetemp()
@@ -177,30 +172,46 @@ def built_once(tmp_path_factory, name: str, build: Callable[[Path], None]) -> Pa
     return folder
 
 
-@pytest.fixture(scope="session")
-def play_root(tmp_path_factory, bin_dir, subprocess_env) -> Path:
-    """One minute of play in four unequal episodes (540, 540, 540, 180 frames), state only."""
-    return built_once(tmp_path_factory, "play", lambda root: collect_play(
-        bin_dir, subprocess_env, root, "--minutes", "1", "--episode-minutes", "0.3", "--seed", "1",
-        "--repo-id", "test/play", "--no-images"))
+# ----- the datasets the tests share (session-scoped, built once per run, in process) ------------------------------
+# In process rather than through `lerobot-lfp collect` (tests/test_collect.py runs the command): a test that uses
+# one stays in the fast tier. Each is a real LeRobotDataset written by lerobot_lfp.data.collect.
+def _play(root: Path, repo_id: str, **spec) -> None:
+    from lerobot_lfp.data.collect import collect, play_specs
+
+    collect(play_specs(**spec), root, repo_id, workers=1, progress=False)
+
+
+# `--minutes 1 --episode-minutes 0.3 --seed 1 --no-images`: episodes of 540, 540, 540 and 180 frames
+PLAY_ROOT_SPECS = dict(minutes=1, seed=1, episode_minutes=0.3, cameras=(), image_size=32)
+# Both cameras at 32 px, two episodes of 180 frames.
+IMAGE_ROOT_SPECS = dict(minutes=0.2, seed=2, episode_minutes=0.1, cameras=("static", "gripper"), image_size=32)
+# The static camera at 32 px, one episode of 450 frames.
+CAMERA_PLAY_SPECS = dict(minutes=0.25, seed=1, episode_minutes=0.25, cameras=("static",), image_size=32)
 
 
 @pytest.fixture(scope="session")
-def image_root(tmp_path_factory, bin_dir, subprocess_env) -> Path:
-    # One process: the pool with cameras is tested in test_collect.py; here it hung twice in CI (see run_bounded).
-    return built_once(tmp_path_factory, "play_img", lambda root: collect_play(
-        bin_dir, subprocess_env, root, "--minutes", "0.2", "--episode-minutes", "0.1", "--seed", "2",
-        "--repo-id", "test/img", "--image-size", "32", "--workers", "1"))
+def play_root(tmp_path_factory) -> Path:
+    """One minute of play in four unequal episodes (540, 540, 540, 180 frames), state only, repo id test/play."""
+    return built_once(tmp_path_factory, "play", lambda root: _play(root, "test/play", **PLAY_ROOT_SPECS))
+
+
+@pytest.fixture(scope="session")
+def image_root(tmp_path_factory) -> Path:
+    """0.2 minutes of play with both cameras at 32 px in two episodes of 180 frames, repo id test/img."""
+    return built_once(tmp_path_factory, "play_img", lambda root: _play(root, "test/img", **IMAGE_ROOT_SPECS))
+
+
+@pytest.fixture(scope="session")
+def camera_play(tmp_path_factory) -> Path:
+    """A quarter minute of play in one episode of 450 frames with the static camera at 32 px, repo id t/play."""
+    return built_once(tmp_path_factory, "camera_play", lambda root: _play(root, "t/play", **CAMERA_PLAY_SPECS))
 
 
 @pytest.fixture(scope="session")
 def small_play(tmp_path_factory) -> Path:
     """Half a minute of state-only play in two episodes of 450 frames, repo id t/play."""
-    from lerobot_lfp.data.collect import collect, play_specs
-
-    return built_once(tmp_path_factory, "small_play", lambda root: collect(
-        play_specs(0.5, seed=1, episode_minutes=0.25, cameras=(), image_size=32), root, "t/play", workers=1,
-        progress=False))
+    return built_once(tmp_path_factory, "small_play", lambda root: _play(
+        root, "t/play", minutes=0.5, seed=1, episode_minutes=0.25, cameras=(), image_size=32))
 
 
 @pytest.fixture(scope="session")

@@ -255,6 +255,7 @@ def test_sigkill_keeps_completed_episodes_and_resume_continues(tmp_path: Path) -
         [sys.executable, str(script)], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env
     )
     completed = 0
+    done_at: list[float] = []
     deadline = time.monotonic() + 120
     try:
         assert proc.stdout is not None
@@ -264,7 +265,9 @@ def test_sigkill_keeps_completed_episodes_and_resume_continues(tmp_path: Path) -
                 break
             if line.startswith("done"):
                 completed += 1
-        time.sleep(0.05 * (completed % 3))  # land somewhere inside the next episode
+                done_at.append(time.monotonic())
+        # land inside the next episode's write: half of the last episode's time after it ended
+        time.sleep(0.5 * (done_at[-1] - done_at[-2]) if len(done_at) >= 2 else 0.0)
         proc.send_signal(signal.SIGKILL)
     finally:
         proc.kill()

@@ -21,7 +21,6 @@ from lerobot.policies.pretrained import PreTrainedPolicy  # noqa: E402
 from lerobot.processor import PolicyProcessorPipeline  # noqa: E402
 from lerobot.processor.converters import policy_action_to_transition, transition_to_policy_action  # noqa: E402
 
-from lerobot_lfp.data.collect import collect, play_specs  # noqa: E402
 from lerobot_lfp.envs.configuration_playground import PlaygroundEnvConfig  # noqa: E402
 from lerobot_lfp.envs.registration import gym_id  # noqa: E402
 from lerobot_lfp.envs.tasks import TASKS  # noqa: E402
@@ -58,19 +57,15 @@ def _checkpoint(root, repo: str, out, kind: str = "gcbc", zero_head: bool = Fals
 
 
 @pytest.fixture(scope="module")
-def state_root(tmp_path_factory):
-    root = tmp_path_factory.mktemp("ev") / "play"
-    collect(play_specs(0.25, seed=2, episode_minutes=0.25, cameras=(), image_size=32), root, "t/play", workers=1,
-            progress=False)
-    return root
+def state_root(small_play):
+    """The shared state-only play (conftest's small_play, repo id t/play)."""
+    return small_play
 
 
 @pytest.fixture(scope="module")
-def camera_root(tmp_path_factory):
-    root = tmp_path_factory.mktemp("ev") / "play_cam"
-    collect(play_specs(0.1, seed=3, episode_minutes=0.1, cameras=("static",), image_size=32), root, "t/cam",
-            workers=1, progress=False)
-    return root
+def camera_root(camera_play):
+    """The shared play with the static camera (conftest's camera_play, repo id t/play)."""
+    return camera_play
 
 
 @pytest.fixture(scope="module")
@@ -169,7 +164,7 @@ def test_lerobot_lfp_eval_writes_per_task_success_with_intervals(zero_ckpt, tmp_
 
 
 def test_eval_bad_inputs_give_clear_errors(state_root, camera_root, tmp_path, bin_dir, subprocess_env):
-    cam = load_policy(_checkpoint(camera_root, "t/cam", tmp_path / "cam"))
+    cam = load_policy(_checkpoint(camera_root, "t/play", tmp_path / "cam"))
     state = load_policy(_checkpoint(state_root, "t/play", tmp_path / "state"))
     with pytest.raises(ValueError, match=r"trained with cameras \['static'\].*state only"):
         check_env_matches_policy(cam.config, PlaygroundEnvConfig(cameras=[]))

@@ -18,6 +18,7 @@ lerobot_lfp.register()
 from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata  # noqa: E402
 from lerobot.policies.factory import make_policy, make_pre_post_processors  # noqa: E402
 
+from lerobot_lfp.cli import main as cli_main  # noqa: E402
 from lerobot_lfp.data.windows import InMemoryWindows  # noqa: E402
 from lerobot_lfp.envs.scene import STATE_INDEX, STATE_NAMES  # noqa: E402
 from lerobot_lfp.policies.mpc.configuration_mpc import MPCConfig  # noqa: E402
@@ -317,7 +318,7 @@ def test_planner_with_a_classifier_goal_moves_the_hand_where_the_examples_have_i
 
 
 # ----- LMP's plan proposal as the planner's prior (lerobot-lfp mpc-prior) ---------------------------------------
-def test_plan_prior_candidates_replay_the_lmp_chunks(fitted, play_root, tmp_path):
+def test_plan_prior_candidates_replay_the_lmp_chunks(fitted, play_root, tmp_path, capsys):
     """The first round's candidates are the prior lmp's own chunks: composed back into commands they give the lmp's
     positions and gripper; the saved policy loads its prior again and acts inside the bounds."""
     from conftest import save_untrained_policy
@@ -325,7 +326,7 @@ def test_plan_prior_candidates_replay_the_lmp_chunks(fitted, play_root, tmp_path
 
     from lerobot_lfp.envs.controller import ACTION_HIGH, ACTION_LOW
     from lerobot_lfp.policies.mpc.modeling_mpc import MPCPolicy
-    from lerobot_lfp.policies.mpc.plan_prior import attach, check_prior_config
+    from lerobot_lfp.policies.mpc.plan_prior import check_prior_config
 
     policy, pre, batch, meta = fitted
     mpc_dir = tmp_path / "mpc"
@@ -339,8 +340,12 @@ def test_plan_prior_candidates_replay_the_lmp_chunks(fitted, play_root, tmp_path
     gcbc_cfg = PreTrainedConfig.get_choice_class("gcbc")()
     with pytest.raises(ValueError, match="must be an lmp"):
         check_prior_config(gcbc_cfg, policy.config.state_dim, "gcbc_dir")
-    out = attach(str(mpc_dir), str(lmp_dir), str(tmp_path / "with_prior"), samples=8)
+    out = tmp_path / "with_prior"  # `lerobot-lfp mpc-prior`, in process
+    assert cli_main(["mpc-prior", "--policy-path", str(mpc_dir), "--prior-path", str(lmp_dir), "--output-dir",
+                     str(out), "--samples", "8"]) == 0
+    assert f"wrote {out}: mpc planning from {lmp_dir}'s plan proposal" in capsys.readouterr().out
     cfg = PreTrainedConfig.from_pretrained(out)
+    assert cfg.prior_policy_path == str(lmp_dir.resolve())
     assert cfg.prior_samples == 8 and cfg.prior_state_scale == pytest.approx([1.0] * cfg.state_dim)
     loaded = MPCPolicy.from_pretrained(out)
     assert loaded.prior is not None and not any(k.startswith("prior") for k in loaded.state_dict())
@@ -365,3 +370,37 @@ def test_plan_prior_candidates_replay_the_lmp_chunks(fitted, play_root, tmp_path
     action = loaded.select_action(obs)
     assert action.shape == (3, 8)
     assert (action >= torch.as_tensor(ACTION_LOW)).all() and (action <= torch.as_tensor(ACTION_HIGH)).all()
+
+
+def test_mpc_prior_and_goal_classifiers_refuse_bad_input_by_name(fitted, play_root, tmp_path, capsys):
+    """`lerobot-lfp mpc-prior` and `goal-classifiers` on the wrong policies, a missing folder, no examples and no
+    dataset: exit status 2 and a message naming the value, nothing written."""
+    from conftest import save_untrained_policy
+
+    policy, pre, _, meta = fitted
+    mpc_dir = tmp_path / "mpc"  # saved by hand: no train_config.json naming its dataset
+    _, post = make_pre_post_processors(policy.config, dataset_stats=meta.stats)
+    for thing in (policy, pre, post):
+        thing.save_pretrained(mpc_dir)
+    gcbc_dir = save_untrained_policy("gcbc", play_root, "test/play", tmp_path / "gcbc", device="cpu")
+    out = tmp_path / "out"
+
+    def refused(*args: str) -> str:
+        assert cli_main(list(args)) == 2
+        assert not out.exists()
+        return capsys.readouterr().err
+
+    prior = ["mpc-prior", "--output-dir", str(out)]
+    assert f"a plan prior is for mpc policies; {gcbc_dir} is a 'gcbc' policy" in refused(
+        *prior, "--policy-path", str(gcbc_dir), "--prior-path", str(gcbc_dir))
+    assert f"the planner's prior must be an lmp policy (its plan proposal); {gcbc_dir} is a 'gcbc' policy" in refused(
+        *prior, "--policy-path", str(mpc_dir), "--prior-path", str(gcbc_dir))
+    assert "policy checkpoint '/no/lmp' does not exist" in refused(
+        *prior, "--policy-path", str(mpc_dir), "--prior-path", "/no/lmp")
+    goals = ["goal-classifiers", "--output-dir", str(out)]
+    assert f"goal classifiers are for mpc policies; {gcbc_dir} is a 'gcbc' policy" in refused(
+        *goals, "--policy-path", str(gcbc_dir))
+    assert "need at least 1 example per task, got 0" in refused(
+        *goals, "--policy-path", str(mpc_dir), "--examples", "0")
+    assert "has no train_config.json naming its dataset: name the play dataset with --dataset-root" in refused(
+        *goals, "--policy-path", str(mpc_dir), "--examples", "1")

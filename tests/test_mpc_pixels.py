@@ -5,6 +5,7 @@ Whether it plans well on the desk needs a GPU-sized run (configs/mpc_pixels.json
 wired and learns: the reconstruction falls, the held-out metrics are reported, actions stay in the env's box."""
 
 import json
+import math
 import subprocess
 
 import pytest
@@ -88,7 +89,15 @@ def test_pixel_planner_acts_inside_the_box_and_needs_the_goal_image(pixel_fitted
     action = policy.select_action(obs)
     assert action.shape == (3, 8)
     assert (action >= torch.as_tensor(ACTION_LOW)).all() and (action <= torch.as_tensor(ACTION_HIGH)).all()
-    assert policy.planning_ms(repeats=2) > 0
+    # planning_ms plans for one env of its own and resets the planner after: the next step from these three envs
+    # plans as from a fresh reset (same draws, same action), with no warm start or queue of its one env left over
+    torch.manual_seed(0)
+    policy.reset()
+    fresh = policy.select_action(obs)
+    ms = policy.planning_ms(repeats=2)
+    assert math.isfinite(ms) and ms > 0
+    torch.manual_seed(0)
+    assert torch.equal(policy.select_action(obs), fresh)
     with pytest.raises(ValueError, match="stacked with its goal image"):
         policy.select_action({**obs, CAMERA: frames[:3, 0]})
 

@@ -15,25 +15,24 @@ import lerobot_lfp
 
 lerobot_lfp.register()
 
-from conftest import save_untrained_policy  # noqa: E402
+from conftest import CAMERA_PLAY_SPECS, save_untrained_policy  # noqa: E402
 from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
 
 from lerobot_lfp.cli import main as cli_main  # noqa: E402
-from lerobot_lfp.data.collect import collect, play_specs  # noqa: E402
+from lerobot_lfp.data.collect import play_specs  # noqa: E402
 from lerobot_lfp.envs.scene import Scene  # noqa: E402
 from lerobot_lfp.viz.state_scene import set_scene_from_state  # noqa: E402
 
 TINY = dict(state_hidden_dims=[32], state_embedding_dim=16, rnn_hidden_dim=32, rnn_layers=1, num_mixtures=3,
             device="cpu", replan_every=16)
 REPO = Path(__file__).resolve().parents[1]
-PLAY_SPECS = play_specs(0.25, seed=1, episode_minutes=0.25, cameras=("static",), image_size=32)
+PLAY_SPECS = play_specs(**CAMERA_PLAY_SPECS)
 
 
 @pytest.fixture(scope="module")
-def play_root(tmp_path_factory):
-    root = tmp_path_factory.mktemp("viz") / "play"
-    collect(PLAY_SPECS, root, "t/play", workers=1, progress=False)
-    return root
+def play_root(camera_play):
+    """The shared quarter minute of play with the static camera (conftest's camera_play, made from PLAY_SPECS)."""
+    return camera_play
 
 
 @pytest.fixture(scope="module")
@@ -89,6 +88,19 @@ def test_viz_rollout_records_cameras_scene_actions_and_plans(kind, camera_size, 
     assert _rows(rec, "step", "/plan/z") == 3  # replan_every=16: steps 0, 16, 32
     assert _image_shape(rec, "step", "/camera/static") == (camera_size, camera_size)  # the policy's camera or the
     assert _image_shape(rec, "step", "/goal/static") == (camera_size, camera_size)  # human view of a state policy
+
+
+@pytest.mark.parametrize("args,message", [
+    (["--task", "play"], "task 'play' has no goal to reach; pick one of the 18 tasks or 'all'"),
+    (["--task", "juggle"], "unknown task 'juggle'; expected 'all', 'play' or one of: "),
+    (["--task", "open_drawer", "--max-steps", "0"], "--max-steps must be >= 1, got 0"),
+    (["--task", "open_drawer", "--policy.path=/no/policy"], "policy checkpoint '/no/policy' does not exist"),
+])
+def test_viz_rollout_refuses_bad_input_by_name(args, message, checkpoints, tmp_path, capsys):
+    out = tmp_path / "rollout.rrd"
+    rc = cli_main(["viz", "rollout", f"--policy.path={checkpoints['state']}", *args, "--save", str(out)])
+    assert rc == 2
+    assert message in capsys.readouterr().err
 
 
 def test_recorder_marks_success_and_oracle_events_of_an_expert_rollout(tmp_path):
