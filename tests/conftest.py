@@ -34,6 +34,22 @@ torch.set_num_threads(1)
 BIN = Path(sys.executable).parent
 
 
+def _cache_draccus_docstrings() -> None:
+    """Parse each dataclass field's help text once per process: draccus builds the help of every field of every
+    registered config class on each `draccus.parse` (LeRobot's TrainPipelineConfig: ~1,400 `inspect.getsource`
+    calls, 8-30 s on 2 shared cores), for help that the tests never print. The text is a pure function of the class
+    and the field, so caching it changes nothing but the time (tests/test_configs.py parses 13 configs)."""
+    import functools
+
+    from draccus.wrappers import docstring
+
+    if not hasattr(docstring.get_attribute_docstring, "cache_info"):
+        docstring.get_attribute_docstring = functools.cache(docstring.get_attribute_docstring)
+
+
+_cache_draccus_docstrings()
+
+
 # ----- tiers and the deadline ----------------------------------------------------------------------------------
 # `make test-fast` is `-m "not e2e and not slow"`. A test that asks for `bin_dir` runs the console scripts
 # (lerobot-lfp, lerobot-train, lerobot-eval), so it is marked e2e here without a decorator; a test that starts them

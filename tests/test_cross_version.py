@@ -1,5 +1,6 @@
 """Data and checkpoints cross between the two LeRobots: written or trained under 0.4.4 (this venv) and read,
-trained on or evaluated under 0.6.x (the Debian 13 root of `.ci/lerobot-0.6.sh`), and the reverse.
+trained on or evaluated under 0.6.x (the Debian 13 root of `.ci/lerobot-0.6.sh`), and the reverse; and each
+checkpoint, given the same observations under both, takes the same actions (tests/cross_version_actions.py).
 
 Runs with LFP_CROSS_VERSION=1 only (`make test-cross-version`, which `.ci/run` runs after the 0.6 suite), and then a
 missing root fails it rather than skipping it; the two suites skip it (inside the 0.6 root it cannot run).
@@ -62,6 +63,21 @@ def _episodes(out: Path) -> int:
     return int(info["overall"]["n_episodes"])
 
 
+def _actions(checkpoint: str, out: str) -> list[str]:
+    return ["python", "tests/cross_version_actions.py", f"{checkpoint}/checkpoints/last/pretrained_model", out]
+
+
+def _same_actions(base: Path, name: str) -> None:
+    """The two LeRobots' actions of one checkpoint from the same start, within float32 rounding."""
+    import numpy as np
+
+    old, new = (json.loads((base / f"actions_{name}_{v}.json").read_text()) for v in ("044", "06"))
+    assert old["lerobot"].startswith("0.4") and new["lerobot"].startswith("0.6"), (old["lerobot"], new["lerobot"])
+    a, b = np.asarray(old["actions"]), np.asarray(new["actions"])
+    assert a.shape == b.shape == (5, 8)
+    np.testing.assert_allclose(a, b, rtol=1e-4, atol=1e-5, err_msg=f"{name}: actions differ across LeRobots")
+
+
 def test_datasets_and_checkpoints_cross_between_lerobot_044_and_06(bin_dir, subprocess_env):
     if not RUNNER.exists() or os.geteuid() != 0:
         pytest.fail("needs .ci/lerobot-0.6.sh and root (debootstrap, chroot, mount)")
@@ -75,7 +91,12 @@ def test_datasets_and_checkpoints_cross_between_lerobot_044_and_06(bin_dir, subp
         _on_06(_train(f"{rel}/play_044", f"{rel}/gcbc_06_on_044"))
         _on_06(_eval(f"{rel}/gcbc_044_on_06", f"{rel}/eval_06_of_044"))
         _on_044(_eval(f"{rel}/gcbc_06_on_044", f"{rel}/eval_044_of_06"), subprocess_env, bin_dir)
-        assert _episodes(base / "eval_06_of_044") == 2
+        assert _episodes(base / "eval_06_of_044") == 2  # each LeRobot evaluates the other's checkpoint
         assert _episodes(base / "eval_044_of_06") == 2
+        # The same checkpoint, the same observations, both LeRobots: the same actions.
+        for name in ("gcbc_044_on_06", "gcbc_06_on_044"):
+            _on_044(_actions(f"{rel}/{name}", f"{rel}/actions_{name}_044.json"), subprocess_env, bin_dir)
+            _on_06(_actions(f"{rel}/{name}", f"{rel}/actions_{name}_06.json"))
+            _same_actions(base, name)
     finally:
         shutil.rmtree(base, ignore_errors=True)
