@@ -31,14 +31,17 @@ FAST_DEADLINE ?= 480
 TEST_DEADLINE ?= 1800
 PYTEST_ARGS ?=
 XDIST = -n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder
-# Files in this order, each to the next free worker: tests/test_study.py first (the smoke study is the longest
-# test), then a short file (a worker holds its next file while it runs the current one), then the rest. pytest
-# keeps the order of the files it is given; a folder after a file would sort the file back in its place.
-FIRST_FILES = tests/test_study.py tests/test_configs.py
-TEST_FILES = $(FIRST_FILES) $(filter-out $(FIRST_FILES),$(sort $(wildcard tests/test_*.py)))
+# Files in this order, each to the next free worker: the longest file of the tier first (the smoke study in
+# `test`, the policies' in-process training in `test-fast`), then a short one (xdist hands each worker two files at
+# the start, so the second waits behind the first), then the rest. pytest keeps the order of the files it is given;
+# a folder after a file would sort the file back in its place.
+ordered = $(1) $(filter-out $(1),$(sort $(wildcard tests/test_*.py)))
+TEST_FILES = $(call ordered,tests/test_study.py tests/test_configs.py)
+FAST_FILES = $(call ordered,tests/test_policies.py tests/test_configs.py)
 
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -q $(XDIST) -m "not e2e and not slow" --deadline=$(FAST_DEADLINE) $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -q $(XDIST) -m "not e2e and not slow" --deadline=$(FAST_DEADLINE) $(PYTEST_ARGS) \
+		$(FAST_FILES)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q $(XDIST) --deadline=$(TEST_DEADLINE) $(PYTEST_ARGS) $(TEST_FILES)

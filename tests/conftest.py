@@ -240,6 +240,20 @@ def small_demos(tmp_path_factory) -> Path:
         workers=1, progress=False))
 
 
+def eval_videos(out: Path) -> list[int]:
+    """The frame count of each video lerobot-eval wrote under `out` (its `videos/`), in path order. LeRobot's
+    rollout keeps an episode's frames up to its first done step, so a video holds one frame per step the policy
+    acted: `episode_length` frames for an episode that ran to the env's time limit, fewer for one that ended
+    early."""
+    import av
+
+    counts = []
+    for path in sorted((out / "videos").rglob("*.mp4")):
+        with av.open(str(path)) as container:
+            counts.append(sum(1 for _ in container.decode(video=0)))
+    return counts
+
+
 def save_untrained_policy(kind: str, dataset_root: Path, repo_id: str, out: Path, **fields) -> Path:
     """A `pretrained_model` folder with random weights and the dataset's processors: what tests evaluate, record or
     replay without training first. `fields`: the policy config's."""

@@ -18,6 +18,7 @@ import lerobot_lfp
 
 lerobot_lfp.register()
 
+from conftest import eval_videos  # noqa: E402
 from fake_hub import FakeHub  # noqa: E402
 from lerobot.configs.policies import PreTrainedConfig  # noqa: E402
 from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
@@ -171,6 +172,7 @@ def test_policy_round_trip_card_and_lerobot_eval(data, hub, tmp_path, bin_dir):
                  "--eval.batch_size=1", f"--output_dir={tmp_path / 'eval'}", "--policy.device=cpu"], env)
     info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 1, proc.stdout[-2000:]
+    assert eval_videos(tmp_path / "eval") == [5]  # the Hub's policy acted on each of the episode's 5 steps
 
     rrd = tmp_path / "hub_policy.rrd"  # viz rollout takes a Hub id too
     out = _run(_cli(bin_dir, "viz", "rollout", "--policy.path=user/gcbc", "--task", "push_red_button",

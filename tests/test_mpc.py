@@ -143,6 +143,8 @@ def test_planner_moves_the_hand_toward_a_goal_that_differs_only_in_the_hand(fitt
 
 
 def test_lerobot_train_then_lerobot_eval_on_the_playground(play_root, tmp_path, bin_dir, subprocess_env):
+    from conftest import eval_videos
+
     out = tmp_path / "run"
     small = [f"--policy.{k}={list(v) if isinstance(v, tuple) else v}" for k, v in SMALL.items()]
     train = [str(bin_dir / "lerobot-train"), "--policy.type=mpc", "--dataset.repo_id=test/play",
@@ -159,6 +161,7 @@ def test_lerobot_train_then_lerobot_eval_on_the_playground(play_root, tmp_path, 
     assert proc.returncode == 0, proc.stderr[-3000:]
     info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 1
+    assert eval_videos(tmp_path / "eval") == [8]  # the planner acted on each of the episode's 8 steps
     # Goals from examples: classifiers fitted from one expert example per task, then the same stock lerobot-eval.
     goals = tmp_path / "classifier"
     fit = [str(bin_dir / "lerobot-lfp"), "goal-classifiers", f"--policy-path={model}", f"--output-dir={goals}",
@@ -173,6 +176,7 @@ def test_lerobot_train_then_lerobot_eval_on_the_playground(play_root, tmp_path, 
     proc = subprocess.run(ev, capture_output=True, text=True, env=subprocess_env, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert json.loads((tmp_path / "eval_classifier" / "eval_info.json").read_text())["overall"]["n_episodes"] == 1
+    assert eval_videos(tmp_path / "eval_classifier") == [8]
     # The collect-refit loop: one round of planning on a train-split case, appended, refitted, scored again.
     refit = [str(bin_dir / "lerobot-lfp"), "mpc-refit", f"--policy-path={model}", f"--output-dir={tmp_path / 'refit'}",
              "--rounds=1", "--tasks=push_red_button", "--collect-cases=1", "--val-cases=1", "--refit-steps=5",

@@ -103,6 +103,8 @@ def test_pixel_planner_acts_inside_the_box_and_needs_the_goal_image(pixel_fitted
 
 
 def test_pixel_mpc_lerobot_train_then_lerobot_eval(image_root, tmp_path, bin_dir, subprocess_env):
+    from conftest import eval_videos
+
     out = tmp_path / "run"
     small = [f"--policy.{k}={json.dumps(list(v)) if isinstance(v, tuple | list) else v}" for k, v in SMALL.items()]
     train = [str(bin_dir / "lerobot-train"), "--policy.type=mpc", "--dataset.repo_id=test/img",
@@ -119,6 +121,7 @@ def test_pixel_mpc_lerobot_train_then_lerobot_eval(image_root, tmp_path, bin_dir
     proc = subprocess.run(ev, capture_output=True, text=True, env=subprocess_env, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert json.loads((tmp_path / "eval" / "eval_info.json").read_text())["overall"]["n_episodes"] == 1
+    assert eval_videos(tmp_path / "eval") == [4]  # the planner acted on each of the episode's 4 steps
 
 
 def test_state_only_commands_refuse_a_pixel_mpc_by_name(pixel_fitted, tmp_path):
