@@ -68,10 +68,14 @@ def pytest_configure(config) -> None:
     os.environ.setdefault("LFP_TEST_RUN_START", repr(time.time()))
 
 
-def pytest_collection_modifyitems(config, items) -> None:
+@pytest.hookimpl(hookwrapper=True)
+def pytest_collection_modifyitems(config, items):
+    """Around pytest's own selection (`-m`, `-k`): the e2e markers go on before it, so `-m "not e2e"` sees them;
+    the smoke study's subset is dropped after it, by what `-m` left selected."""
     for item in items:
         if E2E_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.e2e)
+    yield
     # The whole smoke study holds every job of its version-sensitive subset: where both are selected, only the
     # whole runs (the subset is for the other LeRobot's suite, `-m "not study_whole"`).
     if any(item.get_closest_marker("study_whole") for item in items):
