@@ -25,18 +25,24 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
 from lerobot.policies.factory import make_policy, make_pre_post_processors  # noqa: E402
 
 from lerobot_lfp.cli import main as cli_main  # noqa: E402
-from lerobot_lfp.data.collect import collect, demo_specs, play_specs  # noqa: E402
+from lerobot_lfp.data.collect import collect, demo_specs  # noqa: E402
 
 TINY = dict(state_hidden_dims=[32], state_embedding_dim=16, rnn_hidden_dim=32, rnn_layers=1, num_mixtures=3,
             device="cpu")
-CARD = {"kind": "play", "seed": 3, "command": "test", "description": "Test play."}
+CARD = {"kind": "play", "seed": 1, "command": "test", "description": "Test play."}
 
 
 @pytest.fixture(scope="module")
-def data(tmp_path_factory):
+def data(tmp_path_factory, small_play):
+    """The shared half minute of play (copied: these tests write caches into it) with a card, two camera demos, an
+    untrained gcbc and an eval_info.json for its card."""
+    from lerobot_lfp.data.cards import write_dataset_card
+
     base = tmp_path_factory.mktemp("hub")
-    collect(play_specs(0.5, seed=3, episode_minutes=0.25, cameras=(), image_size=32), base / "play", "t/play",
-            workers=1, progress=False, card=CARD)
+    shutil.copytree(small_play, base / "play")
+    ds = LeRobotDataset("t/play", root=base / "play")
+    write_dataset_card(base / "play", "t/play", {**CARD, "episodes": ds.num_episodes, "frames": ds.num_frames,
+                                                 "cameras": [], "image_size": 32})
     collect(demo_specs(["push_red_button"], 2, seed=0, cameras=("static",), image_size=32), base / "demos",
             "t/demos", workers=1, progress=False, card={**CARD, "kind": "demos", "description": "Test demos."})
     cfg = PreTrainedConfig.get_choice_class("gcbc")(**TINY)
