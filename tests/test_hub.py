@@ -18,24 +18,31 @@ import lerobot_lfp
 
 lerobot_lfp.register()
 
+from conftest import eval_videos  # noqa: E402
 from fake_hub import FakeHub  # noqa: E402
 from lerobot.configs.policies import PreTrainedConfig  # noqa: E402
 from lerobot.datasets.lerobot_dataset import LeRobotDataset  # noqa: E402
 from lerobot.policies.factory import make_policy, make_pre_post_processors  # noqa: E402
 
 from lerobot_lfp.cli import main as cli_main  # noqa: E402
-from lerobot_lfp.data.collect import collect, demo_specs, play_specs  # noqa: E402
+from lerobot_lfp.data.collect import collect, demo_specs  # noqa: E402
 
 TINY = dict(state_hidden_dims=[32], state_embedding_dim=16, rnn_hidden_dim=32, rnn_layers=1, num_mixtures=3,
             device="cpu")
-CARD = {"kind": "play", "seed": 3, "command": "test", "description": "Test play."}
+CARD = {"kind": "play", "seed": 1, "command": "test", "description": "Test play."}
 
 
 @pytest.fixture(scope="module")
-def data(tmp_path_factory):
+def data(tmp_path_factory, small_play):
+    """The shared half minute of play (copied: these tests write caches into it) with a card, two camera demos, an
+    untrained gcbc and an eval_info.json for its card."""
+    from lerobot_lfp.data.cards import write_dataset_card
+
     base = tmp_path_factory.mktemp("hub")
-    collect(play_specs(0.5, seed=3, episode_minutes=0.25, cameras=(), image_size=32), base / "play", "t/play",
-            workers=1, progress=False, card=CARD)
+    shutil.copytree(small_play, base / "play")
+    ds = LeRobotDataset("t/play", root=base / "play")
+    write_dataset_card(base / "play", "t/play", {**CARD, "episodes": ds.num_episodes, "frames": ds.num_frames,
+                                                 "cameras": [], "image_size": 32})
     collect(demo_specs(["push_red_button"], 2, seed=0, cameras=("static",), image_size=32), base / "demos",
             "t/demos", workers=1, progress=False, card={**CARD, "kind": "demos", "description": "Test demos."})
     cfg = PreTrainedConfig.get_choice_class("gcbc")(**TINY)
@@ -171,6 +178,7 @@ def test_policy_round_trip_card_and_lerobot_eval(data, hub, tmp_path, bin_dir):
                  "--eval.batch_size=1", f"--output_dir={tmp_path / 'eval'}", "--policy.device=cpu"], env)
     info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 1, proc.stdout[-2000:]
+    assert eval_videos(tmp_path / "eval") == [5]  # the Hub's policy acted on each of the episode's 5 steps
 
     rrd = tmp_path / "hub_policy.rrd"  # viz rollout takes a Hub id too
     out = _run(_cli(bin_dir, "viz", "rollout", "--policy.path=user/gcbc", "--task", "push_red_button",

@@ -5,6 +5,7 @@ Whether it plans well on the desk needs a GPU-sized run (configs/mpc_pixels.json
 wired and learns: the reconstruction falls, the held-out metrics are reported, actions stay in the env's box."""
 
 import json
+import math
 import subprocess
 
 import pytest
@@ -88,12 +89,22 @@ def test_pixel_planner_acts_inside_the_box_and_needs_the_goal_image(pixel_fitted
     action = policy.select_action(obs)
     assert action.shape == (3, 8)
     assert (action >= torch.as_tensor(ACTION_LOW)).all() and (action <= torch.as_tensor(ACTION_HIGH)).all()
-    assert policy.planning_ms(repeats=2) > 0
+    # planning_ms plans for one env of its own and resets the planner after: the next step from these three envs
+    # plans as from a fresh reset (same draws, same action), with no warm start or queue of its one env left over
+    torch.manual_seed(0)
+    policy.reset()
+    fresh = policy.select_action(obs)
+    ms = policy.planning_ms(repeats=2)
+    assert math.isfinite(ms) and ms > 0
+    torch.manual_seed(0)
+    assert torch.equal(policy.select_action(obs), fresh)
     with pytest.raises(ValueError, match="stacked with its goal image"):
         policy.select_action({**obs, CAMERA: frames[:3, 0]})
 
 
 def test_pixel_mpc_lerobot_train_then_lerobot_eval(image_root, tmp_path, bin_dir, subprocess_env):
+    from conftest import eval_videos
+
     out = tmp_path / "run"
     small = [f"--policy.{k}={json.dumps(list(v)) if isinstance(v, tuple | list) else v}" for k, v in SMALL.items()]
     train = [str(bin_dir / "lerobot-train"), "--policy.type=mpc", "--dataset.repo_id=test/img",
@@ -110,6 +121,7 @@ def test_pixel_mpc_lerobot_train_then_lerobot_eval(image_root, tmp_path, bin_dir
     proc = subprocess.run(ev, capture_output=True, text=True, env=subprocess_env, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert json.loads((tmp_path / "eval" / "eval_info.json").read_text())["overall"]["n_episodes"] == 1
+    assert eval_videos(tmp_path / "eval") == [4]  # the planner acted on each of the episode's 4 steps
 
 
 def test_state_only_commands_refuse_a_pixel_mpc_by_name(pixel_fitted, tmp_path):
