@@ -63,24 +63,32 @@ def _connect_host(bind: str) -> str:
 
 
 def _start_server(args: list[str], bind: str, grpc_port: int, what: str, wait_s: float) -> subprocess.Popen:
-    """Start a `rerun` process listening on `grpc_port` and wait until that port is its, not another's."""
-    import socket
+    """Start a `rerun` process listening on `grpc_port` and wait until that port is its, not another's.
 
-    proc = subprocess.Popen([rerun_executable(), *args, "--bind", bind], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, start_new_session=True)
-    deadline = time.monotonic() + wait_s
-    host = _connect_host(bind).strip("[]")
-    while time.monotonic() < deadline:
-        if proc.poll() is not None:
-            err = (proc.stderr.read() or b"").decode(errors="replace").strip().splitlines() if proc.stderr else []
-            raise ValueError(f"`{what}` on {bind}:{grpc_port} exited with code {proc.returncode}"
-                             + (f": {err[-1]}" if err else ""))
-        with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as s:
-            if s.connect_ex((host, grpc_port)) == 0 and proc.poll() is None:
-                proc.stderr.close()  # a full pipe must never block the server
-                return proc
-        time.sleep(0.1)
-    proc.kill()
+    Its stderr goes to an unlinked temporary file, not a pipe: a pipe nobody reads would block the server once full,
+    and one closed after the start would make its next log line fail. On a failed start the last line is shown."""
+    import os
+    import signal
+    import socket
+    import tempfile
+
+    with tempfile.TemporaryFile() as log:
+        proc = subprocess.Popen([rerun_executable(), *args, "--bind", bind], stdout=subprocess.DEVNULL, stderr=log,
+                                start_new_session=True)
+        deadline = time.monotonic() + wait_s
+        host = _connect_host(bind).strip("[]")
+        while time.monotonic() < deadline:
+            if proc.poll() is not None:
+                log.seek(0)
+                err = log.read().decode(errors="replace").strip().splitlines()
+                raise ValueError(f"`{what}` on {bind}:{grpc_port} exited with code {proc.returncode}"
+                                 + (f": {err[-1].strip()}" if err else ""))
+            with socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET) as s:
+                if s.connect_ex((host, grpc_port)) == 0 and proc.poll() is None:
+                    return proc
+            time.sleep(0.1)
+        os.killpg(proc.pid, signal.SIGKILL)  # its own group: the `rerun` script and the viewer binary it runs
+        proc.wait()
     raise ValueError(f"`{what}` did not open {bind}:{grpc_port} within {wait_s} s")
 
 
