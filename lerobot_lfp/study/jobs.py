@@ -92,8 +92,14 @@ def run_jobs(jobs: list[Job], work: Path, lanes: int, env: dict[str, str], log: 
                 # Its own process group, so stopping the study stops the job's own children too (collection's
                 # worker pool), not only the job; and killed with the study if the study dies without stopping it
                 # (SIGKILL, a crash), where nothing in it runs to stop the job.
-                proc = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, env=full_env, start_new_session=True,
-                                        preexec_fn=preexec_die_with_parent)
+                proc = subprocess.Popen(
+                    cmd,
+                    stdout=fh,
+                    stderr=subprocess.STDOUT,
+                    env=full_env,
+                    start_new_session=True,
+                    preexec_fn=preexec_die_with_parent,
+                )
                 running[job.name] = (proc, time.time(), fh, job.exclusive)
                 pending.remove(job)
                 log(f"start {job.name}")
