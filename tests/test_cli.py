@@ -57,7 +57,7 @@ def sigterm_kept():
 def test_reproduce_refuses_bad_input_by_name(tmp_path, capsys, sigterm_kept):
     work, out = tmp_path / "work", tmp_path / "results"
     assert cli_main(["reproduce", "--preset", "huge", "--work", str(work), "--out", str(out)]) == 2
-    assert "unknown preset 'huge'; expected one of ['pixels', 'smoke', 'state']" in capsys.readouterr().err
+    assert "unknown preset 'huge'; expected one of ['pixels-gpu', 'smoke', 'state']" in capsys.readouterr().err
     assert cli_main(["reproduce", "--preset", "smoke", "--work", str(work), "--out", str(out),
                      "--only", "train_lmp", "train_everything"]) == 2
     err = capsys.readouterr().err

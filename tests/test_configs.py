@@ -34,7 +34,18 @@ def test_config_parses(path):
     assert ("pixels" in path.stem) == bool(cfg.env.cameras)
 
 
-PLAY_RECIPE_CONFIGS = [p for p in CONFIGS if p.stem.endswith(("_paper", "_pixels")) and not p.stem.startswith("mpc")]
+PLAY_RECIPE_CONFIGS = [p for p in CONFIGS if p.stem.endswith("_paper")]
+PIXEL_CONFIGS = [p for p in CONFIGS if p.stem.endswith("_pixels") and not p.stem.startswith("mpc")]
+
+
+@pytest.mark.parametrize("path", PIXEL_CONFIGS, ids=lambda p: p.stem)
+def test_pixel_configs_read_the_cameras_through_a_frozen_encoder(path):
+    """A pixel config is pixels-only (docs/pixels.md): a vision encoder and windows that read no object state."""
+    import json
+
+    cfg = json.loads(path.read_text())
+    assert cfg["policy"]["vision_encoder_path"] and cfg["policy"]["window_sampling"] == "uniform"
+    assert cfg["env"]["cameras"] == ["static"]
 
 
 @pytest.mark.parametrize("path", PLAY_RECIPE_CONFIGS, ids=lambda p: p.stem)

@@ -234,7 +234,7 @@ def test_sigterm_stops_the_study_with_its_jobs(tmp_path, bin_dir, subprocess_env
 def test_unknown_preset_is_refused():
     with pytest.raises(ValueError, match="unknown preset 'big'"):
         get_preset("big")
-    assert set(PRESETS) == {"smoke", "state", "pixels"}
+    assert set(PRESETS) == {"smoke", "state", "pixels-gpu"}
 
 
 def test_only_picks_the_named_jobs_and_what_they_need(tmp_path):

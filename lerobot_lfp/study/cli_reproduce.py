@@ -9,7 +9,8 @@ from pathlib import Path
 
 def add_parser(sub) -> None:
     r = sub.add_parser("reproduce", help="the paper's study end to end: collect, train, evaluate, report")
-    r.add_argument("--preset", required=True, help="smoke (minutes, CI), state (2 CPU cores, hours) or pixels (GPU)")
+    r.add_argument("--preset", required=True,
+                   help="smoke (minutes, CI), state (2 CPU cores, hours) or pixels-gpu (one GPU)")
     r.add_argument("--out", type=Path, default=None, help="where the results go (default: results/<preset>)")
     r.add_argument("--work", type=Path, default=None,
                    help="datasets, checkpoints, logs (default: outputs/reproduce/<preset>); rerun to continue")

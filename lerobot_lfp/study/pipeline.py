@@ -1,4 +1,4 @@
-"""`lerobot-lfp reproduce --preset {smoke,state,pixels}`: the whole study from one command.
+"""`lerobot-lfp reproduce --preset {smoke,state,pixels-gpu}`: the whole study from one command.
 
 Collect play, expert demos and random exploration; train lmp and gcbc on play, one bc per task and one
 mtbc on the demos, and lmp on smaller play budgets; pick each policy's checkpoint on validation cases;

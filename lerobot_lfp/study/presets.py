@@ -1,5 +1,5 @@
 """The sizes of one run of the study. `smoke` checks the machinery in CI, `state` is sized for 2 CPU cores and 2.5 h
-(from its jobs' measured times), `pixels` for one GPU."""
+(from its jobs' measured times), `pixels-gpu` for one GPU."""
 
 from __future__ import annotations
 
@@ -159,8 +159,11 @@ PRESETS = {
         # 3.22 on another (docs/evaluation.md#chains), so its test chains average 5 streams (513 s for the five).
         chain_rng_streams=5,
     ),
-    "pixels": Preset(
-        name="pixels", play_minutes=180, episode_minutes=3, demos_per_task=100, random_minutes=60,
+    # The study with both 128 px cameras, sized for one GPU: image encoders trained end to end beside the full
+    # observation.state (objects included), so it is not a pixels-only study; the CPU pixel recipe (frozen encoder,
+    # proprioception only) is docs/pixels.md's.
+    "pixels-gpu": Preset(
+        name="pixels-gpu", play_minutes=180, episode_minutes=3, demos_per_task=100, random_minutes=60,
         steps={"lmp": 30000, "gcbc": 30000, "mtbc": 15000, "bc": 3000},
         save_every={"lmp": 5000, "gcbc": 5000, "mtbc": 5000, "bc": 1000},
         ablation_minutes=(30, 60), ablation_steps=15000, val_episodes_per_task=2, test_episodes_per_task=20,

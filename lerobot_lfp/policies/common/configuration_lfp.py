@@ -416,8 +416,9 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
         """Copy the encoder folder's spec and digest into the vision_* fields, and refuse what a pixel policy may
         not do. Reads only the folder's JSON (no torch)."""
         # A checkpoint's config names its encoder's shape itself: the folder it was trained from may be gone.
+        # A folder not made yet (a config file naming where the encoder will be) is checked when the policy is built.
         from_checkpoint = self.uses_vision and not Path(self.vision_encoder_path or "").is_dir()
-        if self.vision_encoder_path is not None and not from_checkpoint:
+        if self.vision_encoder_path is not None and not from_checkpoint and Path(self.vision_encoder_path).exists():
             from lerobot_lfp.vision.encoder import read_encoder_meta
 
             meta = read_encoder_meta(self.vision_encoder_path)
@@ -465,7 +466,7 @@ class PlayRecipeConfig(RecipeConfig):
 
     On top of RecipeConfig, what the play trials of results/recipe/ chose on validation cases: the network fed
     goal - state, trained on steps at least 16 steps before their goal; windows bounded by the first scene change
-    after their start, up to 200 frames (docs/policies.md#defaults-and-why). configs/*_paper.json, *_pixels.json
+    after their start, up to 200 frames (docs/policies.md#defaults-and-why). configs/*_paper.json
     and the study's paper recipe (`study.presets.PAPER_POLICY_NETWORK`) pin the paper's GRU with one action a step
     on uniform windows instead.
     """

@@ -290,6 +290,9 @@ class LfpPolicy(PreTrainedPolicy):
         num_tasks = len(config.task_names) if self.use_task else 0
         self.net = SequencePolicyNet(config, self.use_goal, self.use_plan, num_tasks)
         self.vision = None
+        if config.vision_encoder_path is not None and not config.uses_vision:  # never a state policy by mistake
+            raise FileNotFoundError(f"vision_encoder_path {config.vision_encoder_path} is not an encoder folder "
+                                    "(make it with python -m lerobot_lfp.vision.train_encoder)")
         if config.uses_vision:  # frozen: its weights ride in the checkpoint, never in the optimizer
             self.vision = make_vision_encoder(config)
         self.register_buffer("_proprio_index", pixel_proprio_index(config, dataset_meta) if config.uses_vision
