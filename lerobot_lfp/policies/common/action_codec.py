@@ -83,12 +83,13 @@ class ActionCodec:
                              f"the dataset's action has {action_dim} dims")
         if binary_gripper and action_dim <= GRIPPER:
             raise ValueError(f"a binary gripper head needs the gripper at action dim {GRIPPER}; the action has "
-                             f"{action_dim} dims")
+                             f"{action_dim} dims (set --policy.gripper_head=continuous)")
         self.relative = action_space == "relative"
         self.binary_gripper = binary_gripper
         self.position_scale, self.rotation_scale = position_scale, rotation_scale
         self.action_dim = action_dim
-        base = 6 if self.relative else (GRIPPER if binary_gripper else action_dim)
+        # Absolute with a binary gripper: every dim but the gripper's is continuous (dims past it too, never dropped).
+        base = 6 if self.relative else (action_dim - 1 if binary_gripper else action_dim)
         self.continuous_dim = base + (1 if self.relative and not binary_gripper else 0)
 
     def encode(self, action: Tensor, ee_pose: Tensor | None, reach: Tensor | float = 1.0
@@ -100,7 +101,9 @@ class ActionCodec:
         """
         gripper = (action[..., GRIPPER] > self._gripper_threshold).float() if self.binary_gripper else None
         if not self.relative:
-            return (action[..., :GRIPPER] if self.binary_gripper else action), gripper
+            if not self.binary_gripper:
+                return action, gripper
+            return torch.cat([action[..., :GRIPPER], action[..., GRIPPER + 1:]], dim=-1), gripper
         if ee_pose is None:
             raise ValueError("relative actions need the raw end-effector pose (observation.ee_pose)")
         dpos = (action[..., EE_POSITION] - ee_pose[..., EE_POSITION]) / (self.position_scale * reach)
@@ -115,7 +118,8 @@ class ActionCodec:
         if not self.relative:
             if gripper_logit is None:
                 return continuous
-            return torch.cat([continuous, self._gripper_value(gripper_logit)], dim=-1)
+            return torch.cat([continuous[..., :GRIPPER], self._gripper_value(gripper_logit), continuous[..., GRIPPER:]],
+                             dim=-1)
         if ee_pose is None:
             raise ValueError("relative actions need the raw end-effector pose (observation.ee_pose)")
         c = continuous.clamp(-1.0, 1.0)

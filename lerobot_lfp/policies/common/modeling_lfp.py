@@ -26,6 +26,7 @@ from torch import Tensor, nn
 from lerobot_lfp.data.scene_changes import mix_short_windows, object_thresholds, scene_change_horizons
 from lerobot_lfp.policies.common.action_codec import ActionCodec
 from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
+from lerobot_lfp.policies.common.dataset_fit import fit_to_dataset
 from lerobot_lfp.policies.common.encoders import MLP, PerceptionEncoder
 from lerobot_lfp.policies.common.gaussian_mixture import (
     GaussianMixtureHead,
@@ -281,6 +282,7 @@ class LfpPolicy(PreTrainedPolicy):
 
     def __init__(self, config: LfpConfig, dataset_meta=None, **kwargs) -> None:
         super().__init__(config)
+        fit_to_dataset(config, dataset_meta)  # the playground-only defaults a dataset cannot take, each named
         config.validate_features()
         if dataset_meta is not None:
             check_episode_lengths(dataset_meta, config)

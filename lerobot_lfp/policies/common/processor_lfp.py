@@ -1,6 +1,9 @@
 """Pre/post-processing shared by the lerobot_lfp policies, with LeRobot's standard step names.
 
-The custom steps: `lfp_stack_goal` turns the playground's goal (which reaches the pipeline as
+The custom steps: `lfp_goal` holds a goal set once per episode (`lerobot_lfp.goals`: from a saved goal frame or a
+dataset frame) and gives it to every observation that arrives without one, in the form `lfp_stack_goal` reads, so
+LeRobot's own `predict_action` and record loop, which send only the dataset's features, drive the policy toward it.
+`lfp_stack_goal` turns the playground's goal (which reaches the pipeline as
 `observation.robot_state["goal_state"]` and `observation.images.goal_<camera>`, the only forms that survive
 LeRobot 0.4.4's `preprocess_observation`) into a second frame stacked onto `observation.state` and each
 camera. Stacking onto existing keys means the normalizer treats the goal exactly like the current state,
@@ -69,6 +72,63 @@ class StackGoalProcessorStep(ObservationProcessorStep):
             if camera in observation:
                 observation[camera] = torch.stack([observation[camera], goal_image], dim=-4)
         return observation
+
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
+def _batched_like(goal: Tensor, current: Tensor) -> Tensor:
+    """A goal without its batch dim (D,) or (3, H, W), or with one, on the current observation's (B, ...) device,
+    dtype and batch."""
+    goal = goal.to(device=current.device, dtype=current.dtype)
+    if goal.dim() == current.dim() - 1:
+        goal = goal.unsqueeze(0)
+    return goal.expand_as(current)
+
+
+@dataclass
+@ProcessorStepRegistry.register(name="lfp_goal")
+class GoalObservationStep(ObservationProcessorStep):
+    """Give each observation that has no goal of its own the goal set with `set_goal` (kept across `reset()`, which
+    LeRobot's record loop calls at every episode; saved with the pipeline, so a checkpoint can carry one).
+
+    The goal: `observation.state` (D,) and/or `observation.images.<camera>` (3, H, W) in [0, 1], as a dataset frame
+    holds them. Without a goal state the current state stands in for it (a pixel policy then reads the goal's scene
+    from its images, and the hand's goal is where the hand is). An observation that already carries a goal (the
+    playground env's `observation.robot_state["goal_state"]`, `observation.images.goal_<camera>`) keeps it.
+    """
+
+    def __post_init__(self) -> None:
+        self.goal: dict[str, Tensor] = {}
+
+    def set_goal(self, goal: dict[str, Tensor] | None) -> None:
+        self.goal = {k: torch.as_tensor(v).detach().clone() for k, v in (goal or {}).items()}
+
+    def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
+        if not self.goal or OBS_STATE not in observation:
+            return observation
+        robot_state = observation.get(ROBOT_STATE)
+        if isinstance(robot_state, dict) and GOAL_STATE in robot_state:
+            return observation
+        if any(k.startswith(GOAL_IMAGE_PREFIX) for k in observation):
+            return observation
+        state = observation[OBS_STATE]
+        goal_state = self.goal.get(OBS_STATE)
+        observation[ROBOT_STATE] = {**(robot_state if isinstance(robot_state, dict) else {}),
+                                    GOAL_STATE: state if goal_state is None else _batched_like(goal_state, state)}
+        for key, image in self.goal.items():
+            if key.startswith(f"{OBS_IMAGES}.") and key in observation:
+                camera = key[len(OBS_IMAGES) + 1:]
+                observation[f"{GOAL_IMAGE_PREFIX}{camera}"] = _batched_like(image, observation[key])
+        return observation
+
+    def state_dict(self) -> dict[str, Tensor]:
+        return {k: v.contiguous() for k, v in self.goal.items()}
+
+    def load_state_dict(self, state: dict[str, Tensor]) -> None:
+        self.set_goal(dict(state))
 
     def transform_features(
         self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
@@ -209,8 +269,8 @@ def make_lfp_pre_post_processors(
     config: LfpConfig, dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None,
     raw_ee_pose: bool | None = None,
 ) -> PrePostProcessors:
-    """Rename -> batch -> stack goal [-> raw ee pose] [-> continuous quaternions] [-> rotation features] -> device
-    -> normalize [-> append rotation]; unnormalize -> cpu.
+    """Rename -> batch -> goal -> stack goal [-> raw ee pose] [-> continuous quaternions] [-> rotation features]
+    -> device -> normalize [-> append rotation]; unnormalize -> cpu.
 
     LeRobot's step names; the raw ee pose step when `raw_ee_pose` (default: for `action_space="relative"`), the
     quaternions' step when the config has `continuous_quaternions` set, the rotation's two when it has
@@ -223,6 +283,7 @@ def make_lfp_pre_post_processors(
     pre = [
         RenameObservationsProcessorStep(rename_map={}),
         AddBatchDimensionProcessorStep(),
+        GoalObservationStep(),
         StackGoalProcessorStep(),
         *([RawEndEffectorPoseStep()] if raw_ee_pose else []),
         *([ContinuousQuaternionsStep(state_quaternions(config))] if getattr(config, "continuous_quaternions", False)
