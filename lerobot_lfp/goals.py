@@ -246,13 +246,19 @@ def load_goal_frame(path: str | Path) -> dict[str, Tensor]:
 
 
 def goal_from_dataset(
-    repo_id: str, root: str | Path | None = None, episode: int = 0, frame: int = -1, keys: list[str] | None = None
+    repo_id: str,
+    root: str | Path | None = None,
+    episode: int = 0,
+    frame: int = -1,
+    keys: list[str] | None = None,
+    video_backend: str = "pyav",
 ) -> dict[str, Tensor]:
     """A frame of a LeRobotDataset episode as a goal (frame -1: the episode's last): its observation.state and
-    cameras (`keys` to choose; e.g. only the cameras for a pixel policy)."""
+    cameras (`keys` to choose; e.g. only the cameras for a pixel policy). Video frames are decoded with
+    `video_backend` (pyav needs no system FFmpeg libraries)."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    dataset = LeRobotDataset(repo_id, root=root, episodes=None)
+    dataset = LeRobotDataset(repo_id, root=root, video_backend=video_backend)
     episodes = dataset.meta.episodes
     if not 0 <= episode < len(episodes):
         raise ValueError(f"episode {episode} is not in {repo_id}, which has {len(episodes)} episodes")
