@@ -27,9 +27,10 @@ from typing import Any
 
 import numpy as np
 import torch
-from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
+from lerobot.utils.constants import OBS_IMAGES, OBS_STATE
 from torch import Tensor
 
+from lerobot_lfp.policies.common.dataset_fit import check_dataset_features
 from lerobot_lfp.policies.common.processor_lfp import GoalObservationStep, StackGoalProcessorStep
 
 GoalLike = Mapping[str, Any]
@@ -57,30 +58,6 @@ def as_state(key: str, value: Any, expected: tuple[int, ...]) -> Tensor:
     if tuple(state.shape) != tuple(expected):
         raise ValueError(f"{key} has shape {tuple(state.shape)}; this policy was trained on {tuple(expected)}")
     return state
-
-
-def check_dataset_features(config, features: Mapping[str, Mapping[str, Any]]) -> None:
-    """One line when a checkpoint's features are not a dataset's (`meta.features`): the state, the action and each
-    camera, by shape."""
-
-    def shape(key: str) -> tuple[int, ...] | None:
-        ft = features.get(key)
-        if ft is None:
-            return None
-        s = tuple(ft["shape"])
-        return (s[2], s[0], s[1]) if ft.get("dtype") in ("image", "video") and len(s) == 3 and s[-1] == 3 else s
-
-    trained = {
-        OBS_STATE: tuple(config.input_features[OBS_STATE].shape),
-        ACTION: tuple(config.output_features[ACTION].shape),
-        **{k: tuple(config.input_features[k].shape) for k in config.camera_keys},
-    }
-    given = {k: shape(k) for k in trained}
-    if given != trained:
-        raise ValueError(
-            f"this checkpoint was trained on features {trained}; the dataset gives {given} "
-            "(None: missing): train a policy on this dataset"
-        )
 
 
 class GoalPolicy:

@@ -15,6 +15,8 @@ saved settings.
 from __future__ import annotations
 
 import logging
+from collections.abc import Mapping
+from typing import Any
 
 from lerobot.configs.types import NormalizationMode
 from lerobot.utils.constants import ACTION, OBS_STATE
@@ -64,11 +66,36 @@ def gripper_head_applies(action_names: list[str]) -> str | None:
     return f"it predicts a gripper named at action dim {GRIPPER}; {where} (action: {action_names or 'unnamed'})"
 
 
+def check_dataset_features(config, features: Mapping[str, Mapping[str, Any]]) -> None:
+    """One line when a checkpoint's features are not a dataset's (`meta.features`): the state, the action and each
+    camera, by shape."""
+
+    def shape(key: str) -> tuple[int, ...] | None:
+        ft = features.get(key)
+        if ft is None:
+            return None
+        s = tuple(ft["shape"])
+        return (s[2], s[0], s[1]) if ft.get("dtype") in ("image", "video") and len(s) == 3 and s[-1] == 3 else s
+
+    trained = {
+        OBS_STATE: tuple(config.input_features[OBS_STATE].shape),
+        ACTION: tuple(config.output_features[ACTION].shape),
+        **{k: tuple(config.input_features[k].shape) for k in config.camera_keys},
+    }
+    given = {k: shape(k) for k in trained}
+    if given != trained:
+        raise ValueError(
+            f"this checkpoint was trained on features {trained}; the dataset gives {given} "
+            "(None: missing): train a policy on this dataset"
+        )
+
+
 def fit_to_dataset(config, dataset_meta) -> list[str]:
     """Switch the settings of `config` that cannot apply to `dataset_meta`'s features, warn one line for each, and
     return those lines. No dataset metadata: nothing is changed (a checkpoint keeps what it was trained with)."""
     if dataset_meta is None or ACTION not in config.output_features or OBS_STATE not in config.input_features:
         return []
+    check_dataset_features(config, dataset_meta.features)  # a checkpoint built for another dataset (lerobot-record)
     action_names = feature_names(dataset_meta, ACTION, config.action_dim, ACTION_NAMES)
     state_names = feature_names(dataset_meta, OBS_STATE, config.input_features[OBS_STATE].shape[0], STATE_NAMES)
     lines = []
