@@ -249,3 +249,38 @@ def goal_from_dataset(
     if unknown:
         raise ValueError(f"{repo_id} has no {unknown}; its frames have {sorted(item)}")
     return {k: item[k] for k in names}
+
+
+def main(argv: list[str] | None = None) -> Path:
+    """`python -m lerobot_lfp.goals`: write a checkpoint that carries a goal, for `lerobot-record --policy.path`."""
+    import argparse
+
+    parser = argparse.ArgumentParser(
+        prog="python -m lerobot_lfp.goals",
+        description="Write a copy of a goal-conditioned checkpoint whose preprocessor carries a goal, so that "
+        "LeRobot's record loop (lerobot-record --policy.path=OUT) drives toward it.",
+    )
+    parser.add_argument("--policy", required=True, help="a pretrained_model folder or a Hub id")
+    parser.add_argument("--out", required=True, help="the folder to write (replaced if it exists)")
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument("--goal-file", help="a goal frame written by save_goal_frame (.safetensors)")
+    source.add_argument("--dataset", help="a LeRobotDataset repo id whose frame is the goal")
+    parser.add_argument("--root", help="the dataset's local folder")
+    parser.add_argument("--episode", type=int, default=0)
+    parser.add_argument("--frame", type=int, default=-1, help="the frame of the episode (-1: its last)")
+    parser.add_argument("--keys", nargs="*", help="the goal's keys (default: the state and every camera)")
+    args = parser.parse_args(argv)
+    policy = GoalPolicy.from_pretrained(args.policy)
+    if args.goal_file:
+        goal = load_goal_frame(args.goal_file)
+    else:
+        goal = goal_from_dataset(args.dataset, root=args.root, episode=args.episode, frame=args.frame, keys=args.keys)
+    keys = list(policy.expected())
+    policy.set_goal({k: v for k, v in goal.items() if k in keys or args.keys})
+    out = policy.save(args.out)
+    print(f"wrote {out} with the goal {sorted(policy.goal_step.goal)}: lerobot-record --policy.path={out} ...")
+    return out
+
+
+if __name__ == "__main__":
+    main()

@@ -23,9 +23,11 @@ from lerobot_lfp.goals import (  # noqa: E402
     GoalPolicy,
     check_dataset_features,
     goal_from_dataset,
+    goal_step_of,
     load_goal_frame,
     save_goal_frame,
 )
+from lerobot_lfp.goals import main as goals_main  # noqa: E402
 from lerobot_lfp.policies.common.processor_lfp import ROBOT_STATE  # noqa: E402
 from lerobot_lfp.vision.embedding_cache import load_or_build_embeddings  # noqa: E402
 from lerobot_lfp.vision.encoder import EncoderSpec, load_encoder, save_encoder  # noqa: E402
@@ -222,3 +224,28 @@ def test_bad_goals_and_foreign_checkpoints_get_one_line(state_checkpoint, play_r
         GoalPolicy.from_pretrained(state_checkpoint, dataset_features=features)
     with pytest.raises(FileNotFoundError, match="does not exist"):
         GoalPolicy.from_pretrained(play_root / "no_such_run")
+
+
+def test_the_goal_command_writes_a_checkpoint_that_carries_a_dataset_frame(state_checkpoint, play_root, tmp_path):
+    out = goals_main(
+        [
+            "--policy",
+            str(state_checkpoint),
+            "--out",
+            str(tmp_path / "with_goal"),
+            "--dataset",
+            REPO,
+            "--root",
+            str(play_root),
+            "--episode",
+            "1",
+            "--frame",
+            "-1",
+        ]
+    )
+    config = PreTrainedConfig.from_pretrained(out)
+    pre, _ = make_pre_post_processors(policy_cfg=config, pretrained_path=str(out))
+    carried = goal_step_of(pre).goal
+    frame = goal_from_dataset(REPO, root=play_root, episode=1, frame=-1)
+    assert sorted(carried) == ["observation.state"]  # the camera this state policy does not read is left out
+    torch.testing.assert_close(carried["observation.state"], frame["observation.state"])
