@@ -125,11 +125,13 @@ def make_window_dataset(cfg, holdout: float = 0.0, held_out: dict | None = None)
 
     from lerobot_lfp.data.windows import InMemoryWindows
     from lerobot_lfp.lerobot_compat import dataset_to_policy_features
+    from lerobot_lfp.policies.common.dataset_fit import fit_config_to_dataset
 
     if cfg.policy.type not in FAST_PATH_POLICIES:
         raise ValueError(f"lerobot-lfp train serves windows to {FAST_PATH_POLICIES}, not {cfg.policy.type!r}; "
                          "use lerobot-train for other policy types")
     meta = LeRobotDatasetMetadata(cfg.dataset.repo_id, root=cfg.dataset.root, revision=cfg.dataset.revision)
+    fit_config_to_dataset(cfg.policy, meta)  # the playground-only defaults this dataset cannot take, before the windows
     cameras = [k for k, ft in dataset_to_policy_features(meta.features).items() if ft.type is FeatureType.VISUAL]
     image_keys = cameras if cfg.policy.image_keys is None else list(cfg.policy.image_keys)
     frame_arrays = None

@@ -11,14 +11,13 @@ import pytest
 import torch
 from lerobot.configs.policies import PreTrainedConfig
 from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
-from lerobot.datasets.utils import dataset_to_policy_features
 from lerobot.utils.constants import ACTION
 
 import lerobot_lfp
 from lerobot_lfp.data.collect import dataset_features
 from lerobot_lfp.goals import GoalPolicy, goal_from_dataset
 from lerobot_lfp.policies.common.action_codec import ActionCodec
-from lerobot_lfp.policies.common.dataset_fit import fit_to_dataset
+from lerobot_lfp.policies.common.dataset_fit import fit_config_to_dataset, fit_to_dataset
 
 lerobot_lfp.register()
 
@@ -58,10 +57,7 @@ def _meta(tmp_path, name, features):
 def _fitted(kind, meta):
     """The config lerobot-train would build for `meta`, fitted as the policy fits it."""
     config = PreTrainedConfig.get_choice_class(kind)(device="cpu")
-    features = dataset_to_policy_features(meta.features)
-    config.output_features = {k: f for k, f in features.items() if k == ACTION}
-    config.input_features = {k: f for k, f in features.items() if k != ACTION}
-    return config, fit_to_dataset(config, meta)
+    return config, fit_config_to_dataset(config, meta)
 
 
 @pytest.mark.parametrize("kind", ["lmp", "gcbc"])

@@ -127,3 +127,17 @@ def fit_to_dataset(config, dataset_meta) -> list[str]:
     for line in lines:
         logger.warning(line)
     return lines
+
+
+def fit_config_to_dataset(config, dataset_meta) -> list[str]:
+    """`fit_to_dataset` before the policy exists (`lerobot-lfp train` cuts its windows first): the config gets the
+    dataset's features as LeRobot's `make_policy` gives them, then its settings are fitted; the policy built later
+    finds nothing more to change."""
+    from lerobot_lfp.lerobot_compat import dataset_to_policy_features
+
+    features = dataset_to_policy_features(dataset_meta.features)
+    if not config.output_features:
+        config.output_features = {k: f for k, f in features.items() if k == ACTION}
+    if not config.input_features:
+        config.input_features = {k: f for k, f in features.items() if k != ACTION}
+    return fit_to_dataset(config, dataset_meta)
