@@ -44,7 +44,7 @@ def as_image(key: str, value: Any, expected: tuple[int, ...]) -> Tensor:
         image = image.permute(2, 0, 1)
     if image.dtype == torch.uint8:
         image = image.float() / 255.0
-    image = image.float()
+    image = image.float().contiguous()
     if tuple(image.shape) != tuple(expected):
         raise ValueError(
             f"{key} has shape {tuple(np.shape(value))}; this policy's camera gives {tuple(expected)} "

@@ -105,7 +105,9 @@ def pixel_checkpoint(play_root, tmp_path_factory):
         log=lambda _: None,
     )
     encoder_dir = save_encoder(encoder, tmp_path_factory.mktemp("goalenc") / "encoder")
-    config = PreTrainedConfig.get_choice_class("lmp")(**SMALL, vision_encoder_path=str(encoder_dir))
+    config = PreTrainedConfig.get_choice_class("lmp")(  # the plan's mean: a drawn plan makes any two actions differ
+        **SMALL, vision_encoder_path=str(encoder_dir), plan_sampling="mean"
+    )
     meta = LeRobotDatasetMetadata(REPO, root=play_root)
     embeddings = load_or_build_embeddings(play_root, meta, load_encoder(encoder_dir))
     return _train_and_save(config, play_root, tmp_path_factory.mktemp("goalckpt") / "lmp_pixels", embeddings)
@@ -249,3 +251,29 @@ def test_the_goal_command_writes_a_checkpoint_that_carries_a_dataset_frame(state
     frame = goal_from_dataset(REPO, root=play_root, episode=1, frame=-1)
     assert sorted(carried) == ["observation.state"]  # the camera this state policy does not read is left out
     torch.testing.assert_close(carried["observation.state"], frame["observation.state"])
+
+
+def test_lerobot_predict_action_drives_a_pixel_policy_toward_a_saved_goal_image(pixel_checkpoint, play_root, tmp_path):
+    loaded = GoalPolicy.from_pretrained(pixel_checkpoint)
+    loaded.reset(goal=goal_from_dataset(REPO, root=play_root, episode=1, frame=-1, keys=[CAMERA]))
+    current = goal_from_dataset(REPO, root=play_root, episode=0, frame=3)
+    state = current["observation.state"].numpy()
+    image = (current[CAMERA].permute(1, 2, 0).numpy() * 255).round().astype(np.uint8)  # as a robot's camera gives it
+    expected = loaded.step({"observation.state": state, CAMERA: image})
+    saved = loaded.save(tmp_path / "with_goal")
+    config = PreTrainedConfig.from_pretrained(saved)
+    config.pretrained_path = str(saved)
+    policy = make_policy(config, ds_meta=LeRobotDatasetMetadata(REPO, root=play_root))
+    pre, post = make_pre_post_processors(policy_cfg=config, pretrained_path=str(saved))
+    policy.reset()
+    action = predict_action(
+        {"observation.state": state, CAMERA: image},
+        policy,
+        torch.device("cpu"),
+        pre,
+        post,
+        use_amp=False,
+        task="play",
+        robot_type="",
+    )
+    np.testing.assert_allclose(action[0].numpy(), expected, rtol=1e-5, atol=1e-6)
