@@ -28,7 +28,7 @@ from lerobot_lfp.goals import (  # noqa: E402
     save_goal_frame,
 )
 from lerobot_lfp.goals import main as goals_main  # noqa: E402
-from lerobot_lfp.policies.common.processor_lfp import ROBOT_STATE  # noqa: E402
+from lerobot_lfp.policies.common.processor_lfp import ROBOT_STATE, GoalObservationStep  # noqa: E402
 from lerobot_lfp.vision.embedding_cache import load_or_build_embeddings  # noqa: E402
 from lerobot_lfp.vision.encoder import EncoderSpec, load_encoder, save_encoder  # noqa: E402
 from lerobot_lfp.vision.play_frames import load_play_frames  # noqa: E402
@@ -277,3 +277,17 @@ def test_lerobot_predict_action_drives_a_pixel_policy_toward_a_saved_goal_image(
         robot_type="",
     )
     np.testing.assert_allclose(action[0].numpy(), expected, rtol=1e-5, atol=1e-6)
+
+
+def test_the_goal_step_fills_a_batch_and_leaves_an_observations_own_goal_alone():
+    step = GoalObservationStep()
+    step.set_goal({"observation.state": torch.ones(3), CAMERA: torch.full((3, 4, 4), 0.5)})
+    filled = step.observation({"observation.state": torch.zeros(2, 3), CAMERA: torch.zeros(2, 3, 4, 4)})
+    assert torch.equal(filled[ROBOT_STATE]["goal_state"], torch.ones(2, 3))
+    assert torch.equal(filled["observation.images.goal_static"], torch.full((2, 3, 4, 4), 0.5))
+    own = {"observation.state": torch.zeros(2, 3), ROBOT_STATE: {"goal_state": torch.full((2, 3), 5.0)}}
+    assert torch.equal(step.observation(own)[ROBOT_STATE]["goal_state"], torch.full((2, 3), 5.0))
+    step.reset()  # LeRobot's record loop resets every episode: the goal stays
+    assert torch.equal(
+        step.observation({"observation.state": torch.zeros(1, 3)})[ROBOT_STATE]["goal_state"], torch.ones(1, 3)
+    )
