@@ -3,6 +3,9 @@ the 15 tasks that have them, and compound goals (`envs.scene_goals`), as `lerobo
 
     python results/scene_goals/evaluate_arm.py CHECKPOINT OUT.json --split val --standard 4 --withdrawn 4 --compound 40
 
+`--tasks` evaluates a subset of the tasks, so one arm's cases can run in several processes (`summarize.py` merges an
+arm's files).
+
 Cases are seeds 0..n-1 of the split per task (compound: 0..n-1 in all), the policy torch-seeded 0 like the study's.
 """
 
@@ -23,6 +26,7 @@ def main() -> None:
     ap.add_argument("--withdrawn", type=int, default=4, help="cases per task (0: skip)")
     ap.add_argument("--compound", type=int, default=40, help="cases in all (0: skip)")
     ap.add_argument("--batch-size", type=int, default=10)
+    ap.add_argument("--tasks", default=None, help="comma-separated subset of each kind's tasks (default: all)")
     args = ap.parse_args()
 
     import lerobot_lfp
@@ -38,8 +42,10 @@ def main() -> None:
             continue
         t0 = time.time()
         env = PlaygroundEnvConfig(task="all", split=args.split, goals=goals, cameras=[], episode_length=300)
-        result = evaluate(loaded, env, tasks_for(loaded.config, "all", goals), n, seed=0,
-                          batch_size=args.batch_size)
+        tasks = tasks_for(loaded.config, "all", goals)
+        if args.tasks and goals != "compound":
+            tasks = [t for t in tasks if t in args.tasks.split(",")]
+        result = evaluate(loaded, env, tasks, n, seed=0, batch_size=args.batch_size)
         out[goals] = {"report": result["report"], "compound": result.get("compound"), "seconds": time.time() - t0}
         a = result["report"]["average"]
         print(f"{goals}: {100 * a['success']:.1f}% over {a['tasks']} tasks, {a['episodes']} episodes "
