@@ -145,7 +145,8 @@ def make_window_dataset(cfg, holdout: float = 0.0, held_out: dict | None = None)
                                             short_window_share=cfg.policy.short_window_share,
                                             short_kappa_high=cfg.policy.short_kappa_high,
                                             goal_delay_frames=getattr(cfg.policy, "goal_delay_frames", 0),
-                                            goal_delay_share=getattr(cfg.policy, "goal_delay_share", 1.0))
+                                            goal_delay_share=getattr(cfg.policy, "goal_delay_share", 1.0),
+                                            compound_window_share=getattr(cfg.policy, "compound_window_share", 0.0))
 
     selected = None if cfg.dataset.episodes is None and not val_episodes else train_episodes
     windows = windows_of(selected, cfg.seed or 0)

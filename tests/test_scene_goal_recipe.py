@@ -176,3 +176,24 @@ def test_goal_lights_change_gives_a_toggle_as_one_unit_and_shows_the_lights(play
         _policy(play_root, "lmp", goal_lights="change", goal_ignore=["light_"])
     with pytest.raises(ValueError, match="which mtbc has not"):
         _policy(play_root, "mtbc", goal_lights="shown", goal_ignore=[])
+
+
+def test_compound_windows_reach_to_the_second_scene_change(play_root):
+    """changes=2: the horizon runs to the end of the change after the first one (the stream's slide ends at 69, its
+    toggle at 150); compound_window_share of the windows reach there, so they are longer; bad settings are refused."""
+    from lerobot_lfp.data.scene_changes import scene_change_horizons
+
+    h2 = scene_change_horizons(stream(), [0], [300], COLUMNS, THRESHOLDS, low=16, cap=200, changes=2)
+    assert h2[0] == 150 and h2[54] == 200  # from 54 the first change is the toggle, and no second follows it
+    with pytest.raises(ValueError, match="changes must be >= 1"):
+        scene_change_horizons(stream(), [0], [300], COLUMNS, THRESHOLDS, low=16, cap=200, changes=0)
+    kw = dict(kappa_low=17, kappa_high=200, seed=4, window_sampling="scene_change")
+    single = InMemoryWindows.from_lerobot("t/play", play_root, **kw)
+    double = InMemoryWindows.from_lerobot("t/play", play_root, compound_window_share=1.0, **kw)
+    g = torch.Generator
+    assert (double.sample_batch(3000, g().manual_seed(0))["window_length"].float().mean()
+            > single.sample_batch(3000, g().manual_seed(0))["window_length"].float().mean() + 10)
+    with pytest.raises(ValueError, match="not 'scene_change'"):
+        InMemoryWindows.from_lerobot("t/play", play_root, kappa_low=17, kappa_high=200, compound_window_share=0.5)
+    with pytest.raises(ValueError, match="compound_window_share must be in"):
+        _policy(play_root, "lmp", compound_window_share=2.0)

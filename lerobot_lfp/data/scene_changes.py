@@ -62,13 +62,16 @@ def change_ends(moving: np.ndarray, gap: int) -> np.ndarray:
 
 
 def scene_change_horizons(state: np.ndarray, episode_from: Sequence[int], episode_to: Sequence[int],
-                          columns: np.ndarray, thresholds: np.ndarray, low: int, cap: int, gap: int = 10
-                          ) -> np.ndarray:
-    """(N,) int64: for each frame, the frames to the end of the first change ending >= `low` frames later, <= cap.
+                          columns: np.ndarray, thresholds: np.ndarray, low: int, cap: int, gap: int = 10,
+                          changes: int = 1) -> np.ndarray:
+    """(N,) int64: for each frame, the frames to the end of the first change ending >= `low` frames later, <= cap
+    (`changes=2`: to the end of the change after that one, so a window holds two finished changes).
 
     Frames with no such change in their episode get `cap`. Episodes are [from, to) ranges of `state`'s rows.
     `thresholds` are in `state`'s units (divide by the normalizer's std for normalised states).
     """
+    if changes < 1:
+        raise ValueError(f"changes must be >= 1, got {changes}")
     if not 1 <= low <= cap:
         raise ValueError(f"need 1 <= low <= cap, got low={low}, cap={cap}")
     if gap < 0:
@@ -80,16 +83,28 @@ def scene_change_horizons(state: np.ndarray, episode_from: Sequence[int], episod
         if not len(ends):
             continue
         t = np.arange(stop - start)
-        k = np.searchsorted(ends, t + low)  # the first change ending at or after t + low
+        k = np.searchsorted(ends, t + low) + (changes - 1)  # the first change ending at or after t + low (or later)
         has = k < len(ends)
         out[start:stop] = np.where(has, np.minimum(ends[np.minimum(k, len(ends) - 1)] - t, cap), cap)
     return out
 
 
 def stream_horizons(state: np.ndarray, episode_from: Sequence[int], episode_to: Sequence[int],
-                    state_names: Sequence[str], low: int, cap: int) -> np.ndarray:
+                    state_names: Sequence[str], low: int, cap: int, changes: int = 1) -> np.ndarray:
     """`scene_change_horizons` of raw (unnormalised) play whose state columns have these names."""
-    return scene_change_horizons(state, episode_from, episode_to, *object_thresholds(state_names), low, cap)
+    return scene_change_horizons(state, episode_from, episode_to, *object_thresholds(state_names), low, cap,
+                                 changes=changes)
+
+
+def mix_compound_windows(horizons: np.ndarray, second: np.ndarray, share: float, seed: int | None = 0) -> np.ndarray:
+    """Horizons with a random `share` of frames reaching to their second scene change (`second`) instead of the
+    first: windows whose goal holds two changes, the compound goals' kind (`envs.scene_goals`)."""
+    if not 0.0 <= share <= 1.0:
+        raise ValueError(f"compound_window_share must be in [0, 1], got {share}")
+    if share == 0.0:
+        return horizons
+    pick = np.random.default_rng(None if seed is None else seed + 1).random(len(horizons)) < share
+    return np.where(pick, second, horizons)
 
 
 def mix_short_windows(horizons: np.ndarray, share: float, short_cap: int, seed: int | None = 0) -> np.ndarray:

@@ -51,6 +51,7 @@ from lerobot_lfp.data.camera_cache import load_or_build_image_cache, resolve_ima
 from lerobot_lfp.data.frames import ACTION_KEY, STATE_KEY, read_frames
 from lerobot_lfp.data.scene_changes import (
     check_window_sampling,
+    mix_compound_windows,
     mix_short_windows,
     stream_horizons,
     stream_still_frames,
@@ -246,6 +247,7 @@ class InMemoryWindows(torch.utils.data.Dataset):
         short_kappa_high: int = 33,
         goal_delay_frames: int = 0,
         goal_delay_share: float = 1.0,
+        compound_window_share: float = 0.0,
     ) -> InMemoryWindows:
         """Load a LeRobot v3.0 dataset stored at ``root`` (no network).
 
@@ -256,11 +258,16 @@ class InMemoryWindows(torch.utils.data.Dataset):
         with scene-change windows, `short_window_share` of the start frames draw kappa up to `short_kappa_high` only.
         ``goal_delay_frames`` > 0: `goal_delay_share` of the windows take a goal up to that many frames after their
         end while no object moves (`scene_changes.still_frames`; needs the playground's object coordinates).
+        ``compound_window_share``: with scene-change windows, that share of the start frames reach to the end of
+        their second scene change (before the short windows are mixed in).
         """
         from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
 
         _check_kappas(kappa_low, kappa_high)  # fail before any I/O
         check_window_sampling(window_sampling)
+        if compound_window_share and window_sampling != "scene_change":
+            raise ValueError(f"compound_window_share={compound_window_share} reaches to the second scene change; "
+                             f"window_sampling is {window_sampling!r}, not 'scene_change'")
         root = Path(root)
         if not (root / "meta" / "info.json").is_file():
             raise FileNotFoundError(f"no LeRobot dataset at {root} (missing meta/info.json)")
@@ -294,6 +301,9 @@ class InMemoryWindows(torch.utils.data.Dataset):
         if window_sampling == "scene_change":
             names = features[STATE_KEY].get("names") or []
             max_kappa = stream_horizons(state, ep_from, ep_to, names, kappa_low, kappa_high)
+            if compound_window_share:
+                second = stream_horizons(state, ep_from, ep_to, names, kappa_low, kappa_high, changes=2)
+                max_kappa = mix_compound_windows(max_kappa, second, compound_window_share, seed)
             max_kappa = mix_short_windows(max_kappa, short_window_share, short_kappa_high, seed)
         still = None
         if goal_delay_frames:

@@ -141,6 +141,10 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
     # prefixes of observation.state; their rotation features too) replaced with another window's start frame in the
     # batch, so the goal's hand pose tells nothing and the policy must read the task from the scene. 0: off.
     goal_hand_swap_share: float = 0.0
+    # With scene-change windows: this share of the windows (by start frame) reach to the end of the second scene change
+    # after their start instead of the first, so their goal holds two changes, as a compound goal does
+    # (`lerobot-lfp train`'s sampler only). 0: off.
+    compound_window_share: float = 0.0
     goal_hand_names: list[str] = field(default_factory=lambda: ["ee_", "gripper_width", "joint"])
     # The policy network: "rnn" (the paper's GRU over the window) or "mlp" (each step from its own inputs:
     # observation features, goal, plan; no memory), whose hidden widths are `policy_mlp_dims`.
@@ -284,6 +288,11 @@ class LfpConfig(WindowHooks, PreTrainedConfig):
         if self.goal_delay_frames < 0 or not 0.0 <= self.goal_delay_share <= 1.0:
             raise ValueError(f"need goal_delay_frames >= 0 and goal_delay_share in [0, 1], got "
                              f"{self.goal_delay_frames} and {self.goal_delay_share}")
+        if not 0.0 <= self.compound_window_share <= 1.0:
+            raise ValueError(f"compound_window_share must be in [0, 1], got {self.compound_window_share}")
+        if self.compound_window_share > 0 and self.window_sampling != "scene_change":
+            raise ValueError(f"compound_window_share={self.compound_window_share} reaches to the second scene change; "
+                             f"window_sampling is {self.window_sampling!r}, not 'scene_change'")
         if not 0.0 <= self.goal_hand_swap_share <= 1.0:
             raise ValueError(f"goal_hand_swap_share must be in [0, 1], got {self.goal_hand_swap_share}")
         if self.goal_hand_swap_share > 0 and not self.goal_hand_names:
