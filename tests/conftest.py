@@ -37,8 +37,9 @@ BIN = Path(sys.executable).parent
 def _cache_draccus_docstrings() -> None:
     """Parse each dataclass field's help text once per process: draccus builds the help of every field of every
     registered config class on each `draccus.parse` (LeRobot's TrainPipelineConfig: ~1,400 `inspect.getsource`
-    calls, 8-30 s on 2 shared cores), for help that the tests never print. The text is a pure function of the class
-    and the field, so caching it changes nothing but the time (tests/test_configs.py parses 13 configs)."""
+    calls, 18-35 s a parse on 2 loaded cores), for help that the tests never print. The text is a pure function
+    of the class and the field, so caching it changes nothing but the time (tests/test_configs.py parses 13
+    configs)."""
     import functools
 
     from draccus.wrappers import docstring
