@@ -80,7 +80,7 @@ def test_lerobot_eval_runs_on_the_playground(tiny_act_policy, tmp_path, bin_dir,
     assert proc.returncode == 0, proc.stderr[-3000:]
     info = json.loads((out / "eval_info.json").read_text())
     assert info["overall"]["n_episodes"] == 2
-    # Untrained, 15 steps from a test case's start: no task is done (the shortest expert needs more steps), so
-    # both episodes run to the env's limit, and their videos show the policy acting on each of the 15 steps.
+    # Untrained and 15 steps long, neither episode reaches its goal: both run to the env's limit, and their videos
+    # show the policy acting on each of the 15 steps.
     assert info["overall"]["pc_success"] == 0 and info["overall"]["avg_sum_reward"] == 0
     assert eval_videos(out) == [15, 15]
