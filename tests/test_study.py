@@ -175,7 +175,7 @@ def test_the_version_sensitive_jobs_of_the_smoke_study(tmp_path, bin_dir, subpro
     for name in ("lmp", "mtbc", "mpc_classifier"):
         ev = json.loads((work / "eval" / f"{name}.json").read_text())[0]
         per_task = ev["test"]["0.00"]["report"]["per_task"]
-        assert list(per_task) == list(TASKS) and all(0 <= v <= 1 for v in per_task.values()), name
+        assert list(per_task) == list(TASKS) and all(0 <= v["success"] <= 1 for v in per_task.values()), name
     assert json.loads((work / "eval" / "lmp.json").read_text())[0]["validation"]  # chosen on validation
     assert json.loads((work / "eval" / "mpc_classifier.json").read_text())[0]["planning_ms_per_step"] > 0
     chains = json.loads((work / "eval" / "chains_lmp.json").read_text())["chains"]
