@@ -3,16 +3,12 @@
 import numpy as np
 import torch
 
-from lerobot_lfp.data.collect import collect, play_specs
 from lerobot_lfp.data.windows import InMemoryWindows
 from lerobot_lfp.train import FreshWindows
 
 
-def test_each_pass_draws_new_windows_within_episodes(tmp_path):
-    root = tmp_path / "play"
-    collect(play_specs(0.2, seed=4, episode_minutes=0.1, cameras=(), image_size=32), root, "t/fw", workers=1,
-            progress=False)
-    windows = InMemoryWindows.from_lerobot("t/fw", root, kappa_low=16, kappa_high=32, seed=0)
+def test_each_pass_draws_new_windows_within_episodes(play_root):
+    windows = InMemoryWindows.from_lerobot("test/play", play_root, kappa_low=16, kappa_high=32, seed=0)
     ds = FreshWindows(windows, meta=None)
     n = len(ds)
     first = [ds[i]["index"].item() for i in range(n)]
@@ -29,13 +25,10 @@ def test_each_pass_draws_new_windows_within_episodes(tmp_path):
     assert isinstance(item["action"], torch.Tensor)
 
 
-def test_a_batch_from_getitems_is_the_same_windows_as_item_by_item(tmp_path):
+def test_a_batch_from_getitems_is_the_same_windows_as_item_by_item(play_root):
     """torch's DataLoader fetches a batch through `__getitems__` (one vectorised gather): the windows, pads, indices
     and tasks are those of `__getitem__` item by item, and a DataLoader batch collates to the same tensors."""
-    root = tmp_path / "play"
-    collect(play_specs(0.2, seed=4, episode_minutes=0.1, cameras=(), image_size=32), root, "t/fw", workers=1,
-            progress=False)
-    windows = InMemoryWindows.from_lerobot("t/fw", root, kappa_low=16, kappa_high=32, seed=0)
+    windows = InMemoryWindows.from_lerobot("test/play", play_root, kappa_low=16, kappa_high=32, seed=0)
     indices = [5, 0, 17, 5, len(windows) + 3]
     by_item = [FreshWindows(windows, meta=None)[i] for i in indices]  # fresh datasets: the first pass each
     batch = FreshWindows(windows, meta=None).__getitems__(indices)
