@@ -80,13 +80,15 @@ class GoalPolicy:
         """Load a checkpoint (a local pretrained_model folder or a Hub id). `dataset_features` (a
         LeRobotDatasetMetadata's `.features`, or a robot's): refuse a checkpoint trained on other features."""
         from lerobot.configs.policies import PreTrainedConfig
-        from lerobot.policies.factory import get_policy_class, make_pre_post_processors
+        from lerobot.policies.factory import get_policy_class
 
         import lerobot_lfp
-        from lerobot_lfp.evaluation.runner import check_policy_path
+        from lerobot_lfp.evaluation.runner import check_policy_path, local_policy_folder
+        from lerobot_lfp.lerobot_compat import check_processor_steps, make_pretrained_processors
 
         lerobot_lfp.register()
-        path = check_policy_path(path)
+        path = local_policy_folder(check_policy_path(path))  # a Hub id: one snapshot, checked, then loaded
+        check_processor_steps(path)  # before anything of the folder is built (docs/safety.md)
         config = PreTrainedConfig.from_pretrained(path)
         if device is None:
             device = "cpu" if str(config.device).startswith("cuda") and not torch.cuda.is_available() else None
@@ -97,9 +99,9 @@ class GoalPolicy:
         config.pretrained_path = path
         policy = get_policy_class(config.type).from_pretrained(path, config=config)
         policy.eval()
-        pre, post = make_pre_post_processors(
-            policy_cfg=config,
-            pretrained_path=path,
+        pre, post = make_pretrained_processors(
+            config,
+            path,
             preprocessor_overrides={"device_processor": {"device": config.device}},
         )
         return cls(policy, pre, post)
