@@ -13,7 +13,11 @@ lerobot_lfp.register()
 from lerobot.configs.policies import PreTrainedConfig  # noqa: E402
 from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata  # noqa: E402
 from lerobot.policies.factory import make_policy, make_pre_post_processors  # noqa: E402
-from lerobot.utils.control_utils import predict_action  # noqa: E402
+
+try:  # LeRobot 0.4.4
+    from lerobot.utils.control_utils import predict_action  # noqa: E402
+except ModuleNotFoundError:  # LeRobot 0.6 moved it
+    from lerobot.common.control_utils import predict_action  # noqa: E402
 
 from lerobot_lfp.data.collect import collect, play_specs  # noqa: E402
 from lerobot_lfp.data.windows import InMemoryWindows  # noqa: E402

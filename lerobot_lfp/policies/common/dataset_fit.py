@@ -134,7 +134,10 @@ def fit_config_to_dataset(config, dataset_meta) -> list[str]:
     dataset's features as LeRobot's `make_policy` gives them, then its settings are fitted; the policy built later
     finds nothing more to change."""
     from lerobot_lfp.lerobot_compat import dataset_to_policy_features
+    from lerobot_lfp.policies.common.configuration_lfp import LfpConfig
 
+    if not isinstance(config, LfpConfig):  # mpc: its own model of the desk, none of these settings
+        return []
     features = dataset_to_policy_features(dataset_meta.features)
     if not config.output_features:
         config.output_features = {k: f for k, f in features.items() if k == ACTION}
