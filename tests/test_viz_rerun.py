@@ -92,7 +92,8 @@ def test_viz_rollout_records_cameras_scene_actions_and_plans(kind, camera_size, 
 
 @pytest.mark.parametrize("args,message", [
     (["--task", "play"], "task 'play' has no goal to reach; pick one of the 18 tasks or 'all'"),
-    (["--task", "juggle"], "unknown task 'juggle'; expected 'all', 'play' or one of: "),
+    (["--task", "juggle"],
+     "unknown task 'juggle'; expected one of ['all', 'play', 'chain', 'compound'] or of: grasp_lift"),
     (["--task", "open_drawer", "--max-steps", "0"], "--max-steps must be >= 1, got 0"),
     (["--task", "open_drawer", "--policy.path=/no/policy"], "policy checkpoint '/no/policy' does not exist"),
 ])
