@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
+from lerobot_lfp.vision.embedding_cache import encode_frames
 from lerobot_lfp.vision.encoder import load_encoder
 from lerobot_lfp.vision.play_frames import load_play_frames
-from lerobot_lfp.vision.train_encoder import embed_frames
 
 # Parts of the playground's state scored, grouped as the tasks use them.
 PROBE_GROUPS = {"block_xyz": ["block_x", "block_y", "block_z"], "block_quat": ["block_qw", "block_qx", "block_qy",
@@ -45,8 +45,8 @@ def probe(encoder_dir: str | Path, root: str | Path, holdout_episodes: list[int]
     for e, (a, b) in enumerate(zip(frames.episode_from, frames.episode_to, strict=True)):
         (test_idx if e in held else train_idx).append(np.arange(a, b, stride))
     train_idx, test_idx = np.concatenate(train_idx), np.concatenate(test_idx)
-    emb = embed_frames(encoder, frames, np.concatenate([train_idx, test_idx]))
-    x = np.concatenate([emb[k] for k in encoder.cameras], axis=1)
+    index = np.concatenate([train_idx, test_idx])
+    x = np.concatenate([encode_frames(encoder, k, frames.images[k][index]) for k in encoder.cameras], axis=1)
     x_train, x_test = x[: len(train_idx)], x[len(train_idx):]
     out = {}
     for group, parts in PROBE_GROUPS.items():

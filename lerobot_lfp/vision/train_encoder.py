@@ -147,19 +147,6 @@ def train_encoder(frames: PlayFrames, spec: EncoderSpec, objective: str, steps: 
 
 
 @torch.no_grad()
-def embed_frames(encoder: CameraEncoders, frames: PlayFrames, index: np.ndarray | None = None,
-                 batch: int = 512) -> dict[str, np.ndarray]:
-    """Standardised embeddings (len(index), D) float32 of each camera's frames (every frame by default)."""
-    index = np.arange(frames.num_frames) if index is None else index
-    out = {}
-    for key in encoder.cameras:
-        parts = [encoder.embed(key, torch.from_numpy(np.asarray(frames.images[key][index[i:i + batch]])))
-                 for i in range(0, len(index), batch)]
-        out[key] = torch.cat(parts).numpy().astype(np.float32)
-    return out
-
-
-@torch.no_grad()
 def fit_standardisation(encoder: CameraEncoders, frames: PlayFrames, starts: np.ndarray, rng, n: int = 8192) -> None:
     sample = np.sort(rng.choice(starts, min(n, len(starts)), replace=False))
     for i, key in enumerate(encoder.cameras):
